@@ -1,0 +1,1 @@
+"""The `scripts/swarm` command: orchestration, analysis and tools around the swarm packages."""

@@ -1,0 +1,25 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "swarm_msgs_py"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "tests"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/params", glob("params/*.yaml")),
+        (f"share/{PACKAGE}/scenarios", glob("scenarios/*.yaml")),
+    ],
+    install_requires=["numpy"],
+    zip_safe=True,
+    maintainer="swarm maintainers",
+    maintainer_email="maintainers@example.com",
+    description="The swarm contract: names, frames, QoS, conversions, validation, loopback DDS.",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={"console_scripts": []},
+)

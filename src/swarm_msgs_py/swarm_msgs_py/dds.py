@@ -1,0 +1,179 @@
+"""The DDS configuration of every swarm process, in one place: loopback only, 120+ participants.
+
+Why a discovery server. Jazzy's default discovery multicasts on every interface, which is not
+allowed here. ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone finds only 32 processes
+(rmw_fastrtps probes ``maxInitialPeersRange`` = 32 participant ports). Simple discovery with a
+wider unicast range works, but every participant then pings every port: 22% of two cores idle
+with 120 robots, measured. A Fast DDS discovery server on 127.0.0.1 costs ~1.5% idle and found
+120 of 120 processes in our measurements (``scripts/bench_discovery.py``).
+
+What the profiles pin down:
+
+* one UDPv4 transport, white-listed to 127.0.0.1, and no built-in transports: nothing is sent or
+  bound anywhere but loopback, and no shared-memory segments are left in /dev/shm by a robot
+  that is killed with SIGKILL (a fault we inject on purpose);
+* 4 MiB socket buffers (the kernel caps them at ``net.core.rmem_max``): the server receives
+  bursts from every client at start-up;
+* ``mutation_tries`` 1000: Fast DDS picks a participant id by trying ports one after another and
+  gives up after 100 by default, which caps a domain at ~100 processes per host;
+* discovery protocol CLIENT (robots, world, supervisor), SERVER (one process,
+  ``swarm_world.discovery_server``) or SUPER_CLIENT (a user's ``ros2`` CLI, graph tests), which
+  sees the whole graph where a CLIENT only learns what it needs.
+
+The server's port is chosen per run (a free UDP port on 127.0.0.1, unless given), so that runs,
+tests and a user's other ROS work never meet.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+from dataclasses import dataclass
+from pathlib import Path
+
+# GUID prefix of server 0, as Fast DDS derives it for ROS_DISCOVERY_SERVER; any fixed value works.
+SERVER_PREFIX = "44.53.00.5f.45.50.52.4f.53.49.4d.41"
+LOOPBACK = "127.0.0.1"
+SOCKET_BUFFER_BYTES = 4 * 1024 * 1024
+MUTATION_TRIES = 1000
+
+ROLES = ("server", "client", "super_client")
+
+# Variables that would override or fight the profiles if a user had them set.
+_CONFLICTING = (
+    "ROS_DISCOVERY_SERVER",
+    "ROS_SUPER_CLIENT",
+    "ROS_STATIC_PEERS",
+    "ROS_LOCALHOST_ONLY",
+    "RMW_FASTRTPS_USE_QOS_FROM_XML",
+    "FASTDDS_DEFAULT_PROFILES_FILE",
+    "FASTDDS_ENVIRONMENT_FILE",
+)
+
+
+@dataclass(frozen=True)
+class DdsConfig:
+    """Where a swarm's DDS lives.
+
+    Attributes:
+        domain_id: ROS_DOMAIN_ID of every process of the swarm (0-101 keeps clear of the
+            ephemeral port range).
+        server_port: UDP port of the discovery server on 127.0.0.1.
+        profile_dir: folder holding the three XML profiles.
+    """
+
+    domain_id: int
+    server_port: int
+    profile_dir: Path
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.domain_id <= 101:
+            raise ValueError(f"ROS_DOMAIN_ID must be in 0..101, got {self.domain_id}")
+        if not 1024 <= self.server_port <= 65535:
+            raise ValueError(f"discovery server port must be in 1024..65535, got {self.server_port}")
+
+    def profile(self, role: str) -> Path:
+        """Path of the XML profile for ``role`` (server, client or super_client)."""
+        if role not in ROLES:
+            raise ValueError(f"unknown DDS role {role!r}; expected one of {ROLES}")
+        return self.profile_dir / f"{role}.xml"
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing holds right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind((LOOPBACK, 0))
+        return probe.getsockname()[1]
+
+
+def _transport() -> str:
+    return f"""  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>swarm_loopback_udp</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>{LOOPBACK}</address></interfaceWhiteList>
+      <sendBufferSize>{SOCKET_BUFFER_BYTES}</sendBufferSize>
+      <receiveBufferSize>{SOCKET_BUFFER_BYTES}</receiveBufferSize>
+    </transport_descriptor>
+  </transport_descriptors>"""
+
+
+def _locator(port: int) -> str:
+    return (f"<metatrafficUnicastLocatorList><locator><udpv4><address>{LOOPBACK}</address>"
+            f"<port>{port}</port></udpv4></locator></metatrafficUnicastLocatorList>")
+
+
+def profile_xml(role: str, server_port: int) -> str:
+    """The Fast DDS XML profile of one role."""
+    if role == "server":
+        prefix = f"\n      <prefix>{SERVER_PREFIX}</prefix>"
+        discovery = "<discoveryProtocol>SERVER</discoveryProtocol>"
+        listen = "\n        " + _locator(server_port)
+    elif role in ("client", "super_client"):
+        prefix = ""
+        protocol = "CLIENT" if role == "client" else "SUPER_CLIENT"
+        discovery = (f"<discoveryProtocol>{protocol}</discoveryProtocol>"
+                     f"<discoveryServersList><RemoteServer prefix=\"{SERVER_PREFIX}\">"
+                     f"{_locator(server_port)}</RemoteServer></discoveryServersList>")
+        listen = ""
+    else:
+        raise ValueError(f"unknown DDS role {role!r}; expected one of {ROLES}")
+    return f"""<?xml version="1.0" encoding="UTF-8" ?>
+<!-- Written by swarm_msgs_py.dds for role '{role}'; see that module for why. -->
+<dds>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+{_transport()}
+  <participant profile_name="swarm_{role}" is_default_profile="true">
+    <rtps>{prefix}
+      <userTransports><transport_id>swarm_loopback_udp</transport_id></userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>{discovery}</discovery_config>{listen}
+        <mutation_tries>{MUTATION_TRIES}</mutation_tries>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+</dds>
+"""
+
+
+def write_profiles(profile_dir: Path, domain_id: int, server_port: int | None = None) -> DdsConfig:
+    """Write the server, client and super-client profiles of a swarm into ``profile_dir``."""
+    config = DdsConfig(domain_id, server_port or free_udp_port(), Path(profile_dir).resolve())
+    config.profile_dir.mkdir(parents=True, exist_ok=True)
+    for role in ROLES:
+        config.profile(role).write_text(profile_xml(role, config.server_port))
+    return config
+
+
+def environment(config: DdsConfig, role: str, base: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment a swarm process of ``role`` must run with.
+
+    Clients also get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as a second fence (it only
+    removes multicast locators). The server cannot have it: rmw_fastrtps then adds a default
+    unicast locator beside the server's fixed one and Fast DDS refuses to start the server
+    ("wasn't able to allocate the specified listening port"); its profile already confines it.
+    """
+    env = dict(os.environ if base is None else base)
+    for name in _CONFLICTING:
+        env.pop(name, None)
+    env["ROS_DOMAIN_ID"] = str(config.domain_id)
+    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config.profile(role))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT" if role == "server" else "LOCALHOST"
+    return env
+
+
+def shell_exports(config: DdsConfig) -> str:
+    """A sourceable script that lets a user's own ``ros2`` CLI see a running swarm."""
+    return f"""# Source this to inspect the running swarm with your own ROS 2 Jazzy tools, e.g.
+#   source {config.profile_dir.parent}/ros2_env.sh && ros2 topic list
+# The daemon keeps the discovery settings it was started with, hence the restart.
+export ROS_DOMAIN_ID={config.domain_id}
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+export FASTRTPS_DEFAULT_PROFILES_FILE={config.profile('super_client')}
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+unset {' '.join(_CONFLICTING)}
+ros2 daemon stop >/dev/null 2>&1 || true
+"""

@@ -1,0 +1,34 @@
+"""Checks that incoming messages keep the contract, each failing with one readable line."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_msgs_py.convert import PoseArrayData
+from swarm_msgs_py.errors import MessageError
+
+
+def require_frame(data: PoseArrayData, expected: str, topic: str) -> PoseArrayData:
+    """Return ``data`` if it is expressed in ``expected``; raise ``MessageError`` otherwise."""
+    if data.frame_id != expected:
+        raise MessageError(f"{topic}: frame_id must be {expected!r}, got {data.frame_id!r}")
+    return data
+
+
+def require_within(xy: np.ndarray, radius: float, topic: str, slack: float = 2.0) -> np.ndarray:
+    """Reject points far outside a sensing radius (metres): a unit or frame mix-up upstream.
+
+    Noise can push a reading somewhat past the radius, hence ``slack`` (a factor on it).
+    """
+    if xy.size and float(np.max(np.hypot(xy[:, 0], xy[:, 1]))) > slack * radius:
+        far = float(np.max(np.hypot(xy[:, 0], xy[:, 1])))
+        raise MessageError(f"{topic}: a point at {far:.2f} m, beyond {slack} x the sensing "
+                           f"radius {radius:.2f} m")
+    return xy
+
+
+def require_count(data: PoseArrayData, most: int, topic: str) -> PoseArrayData:
+    """Reject a PoseArray with more than ``most`` poses."""
+    if data.positions.shape[0] > most:
+        raise MessageError(f"{topic}: {data.positions.shape[0]} poses, at most {most} expected")
+    return data

@@ -1,0 +1,1 @@
+"""Pure core: numpy/scipy/filterpy only, never rclpy."""

@@ -1,0 +1,366 @@
+"""The robot's estimate of its neighbours and of the border: Kalman filters in the body frame.
+
+Each detected neighbour gets its own 2-D Kalman filter (filterpy) over its position in the
+robot's body frame (x forward, y left, metres), as in the paper's eqs. (2)-(8): identity
+transition and measurement, process noise W = w I, measurement noise M. Three things the paper
+leaves open are settled here (``docs/algorithm.md``, "Estimator"):
+
+* **Ego-motion.** The body frame moves with the robot. Before each update every estimate is
+  carried into the new frame by the robot's own last command (the exact unicycle arc), so a
+  still neighbour stays still in the filter while the robot drives.
+* **Association.** Detections are anonymous and shuffled; they are matched to tracks by a
+  gated minimum-cost assignment on the Mahalanobis distance. Unmatched detections start
+  tracks; a track not seen for ``miss_limit`` steps, or carried out of the sensing range, ends.
+* **Adaptive process noise** ("an estimator that gets better the longer the swarm is still").
+  W is not fixed: each track keeps an average of its normalised innovation squared (NIS, mean 2
+  for a consistent 2-D filter). Large NIS means the neighbour moved more than W allows and W
+  grows (up to the most a neighbour can move in a step); small NIS lets W shrink toward a
+  floor, and the filter averages ever more readings of a neighbour that has stopped.
+
+The measurement covariance follows the sensor: range sigma proportional to the range, bearing
+sigma fixed, rotated to the reading's bearing.
+
+The border is tracked per ring reading as a line (distance to the robot and direction),
+carried through ego-motion the same way and filtered by a 2-state Kalman filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.optimize import linear_sum_assignment
+
+from swarm_robot.core.planar import rotation, wrap
+
+_GATE_CHI2 = 13.8  # chi-square, 2 dof, 99.9%: a reading this unlikely is someone else
+_FAR = 1e6
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """Settings of the neighbour and border filters.
+
+    Attributes:
+        range_noise: range sigma as a fraction of the range (the sensor's spec).
+        bearing_noise: bearing sigma, radians.
+        sensing_radius: SB, metres; tracks carried beyond it (plus a margin) are dropped.
+        process_noise_max: largest per-step sigma of a neighbour's motion, metres.
+        process_noise_min: smallest per-step sigma, metres: how still the filter may believe a
+            still neighbour is.
+        adaptive: adapt the process noise to the innovations (else it stays at the maximum).
+        filtered: False gives raw readings (each step's detections, no memory): the paper's
+            "non-filtered" curve of Fig. 9.
+        miss_limit: steps a track survives without a matching detection.
+    """
+
+    range_noise: float = 0.10
+    bearing_noise: float = 0.02
+    sensing_radius: float = 2.5
+    process_noise_max: float = 0.05
+    process_noise_min: float = 0.002
+    adaptive: bool = True
+    filtered: bool = True
+    miss_limit: int = 3
+
+    def __post_init__(self) -> None:
+        if self.range_noise < 0 or self.bearing_noise < 0:
+            raise ValueError("sensor noise must be >= 0")
+        if self.sensing_radius <= 0:
+            raise ValueError(f"sensing_radius must be > 0, got {self.sensing_radius}")
+        if not 0 < self.process_noise_min <= self.process_noise_max:
+            raise ValueError("need 0 < process_noise_min <= process_noise_max, got "
+                             f"{self.process_noise_min}, {self.process_noise_max}")
+        if self.miss_limit < 0:
+            raise ValueError(f"miss_limit must be >= 0, got {self.miss_limit}")
+
+
+@dataclass(frozen=True)
+class EgoMotion:
+    """The robot's own motion since the last step, in the previous body frame.
+
+    Attributes:
+        dx, dy: translation, metres.
+        dtheta: rotation, radians.
+    """
+
+    dx: float = 0.0
+    dy: float = 0.0
+    dtheta: float = 0.0
+
+    @property
+    def translation(self) -> float:
+        return math.hypot(self.dx, self.dy)
+
+    def transform(self) -> tuple[np.ndarray, np.ndarray]:
+        """(F, offset) such that a static point p of the old frame is F @ p + offset now."""
+        F = rotation(-self.dtheta)
+        return F, -F @ np.array([self.dx, self.dy])
+
+
+def measurement_covariances(readings: np.ndarray, params: EstimatorParams) -> np.ndarray:
+    """(k, 2, 2) covariances of readings at body-frame positions (k, 2), metres."""
+    readings = np.asarray(readings, dtype=float).reshape(-1, 2)
+    distance = np.maximum(np.hypot(readings[:, 0], readings[:, 1]), 0.05)
+    radial = (params.range_noise * distance) ** 2 + 1e-6
+    tangential = (params.bearing_noise * distance) ** 2 + 1e-6
+    bearing = np.arctan2(readings[:, 1], readings[:, 0])
+    cos, sin = np.cos(bearing), np.sin(bearing)
+    # R diag(radial, tangential) R^T with R the rotation to the bearing.
+    covariances = np.empty((readings.shape[0], 2, 2))
+    covariances[:, 0, 0] = radial * cos * cos + tangential * sin * sin
+    covariances[:, 1, 1] = radial * sin * sin + tangential * cos * cos
+    covariances[:, 0, 1] = covariances[:, 1, 0] = (radial - tangential) * cos * sin
+    return covariances
+
+
+@dataclass(frozen=True)
+class NeighbourEstimate:
+    """Filtered neighbours, body frame.
+
+    Attributes:
+        positions: (m, 2) metres.
+        sigmas: (m,) one-sigma position uncertainty, metres (sqrt of half the trace of P).
+        hits: (m,) how many readings each estimate has absorbed.
+    """
+
+    positions: np.ndarray
+    sigmas: np.ndarray
+    hits: np.ndarray
+
+
+def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
+    """(k, 2, 2) blocks to a (2k, 2k) block-diagonal matrix."""
+    count = blocks.shape[0]
+    full = np.zeros((2 * count, 2 * count))
+    for index in range(count):
+        full[2 * index:2 * index + 2, 2 * index:2 * index + 2] = blocks[index]
+    return full
+
+
+def _diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
+    """The (k, 2, 2) diagonal blocks of a (2k, 2k) matrix."""
+    count = matrix.shape[0] // 2
+    return np.array([matrix[2 * i:2 * i + 2, 2 * i:2 * i + 2] for i in range(count)]).reshape(
+        count, 2, 2)
+
+
+class NeighbourTracker:
+    """The paper's filter: one Kalman filter whose state stacks every neighbour's position.
+
+    Eq. (2) writes the state as p_i = [p_i,1 ... p_i,n]: the positions of all other robots seen
+    by robot i, with identity transition and measurement matrices. This class keeps exactly that
+    (filterpy's ``KalmanFilter`` over the stacked state, rebuilt each step for the neighbours now
+    tracked) and, between steps, each neighbour's mean, covariance and process noise. Because F,
+    Q, H and R are block-diagonal, the neighbours' estimates stay independent; stacking them lets
+    one filter step serve them all.
+    """
+
+    def __init__(self, params: EstimatorParams) -> None:
+        self.params = params
+        self._x = np.zeros((0, 2))
+        self._P = np.zeros((0, 2, 2))
+        self._q = np.zeros(0)
+        self._nis = np.zeros(0)
+        self._misses = np.zeros(0, dtype=int)
+        self._hits = np.zeros(0, dtype=int)
+
+    def __len__(self) -> int:
+        return int(self._x.shape[0])
+
+    def step(self, detections: np.ndarray, ego: EgoMotion) -> NeighbourEstimate:
+        """Absorb one step's detections (k, 2), after moving by ``ego``; return the estimates."""
+        detections = np.asarray(detections, dtype=float).reshape(-1, 2)
+        params = self.params
+        covariances = measurement_covariances(detections, params)
+        if not params.filtered:
+            sigmas = np.sqrt(0.5 * np.trace(covariances, axis1=1, axis2=2))
+            return NeighbourEstimate(detections.copy(), sigmas, np.ones(len(detections), int))
+        matches, unmatched_tracks, unmatched_detections = [], list(range(len(self))), list(
+            range(len(detections)))
+        if len(self):
+            kf = self._predict(ego)
+            matches, unmatched_tracks, unmatched_detections = self._associate(
+                kf, detections, covariances)
+            if matches:
+                self._update(kf, matches, detections, covariances)
+            self._x = kf.x.reshape(-1, 2)
+            self._P = _diagonal_blocks(kf.P)
+        self._misses[unmatched_tracks] += 1
+        keep = (self._misses <= params.miss_limit) & (
+            np.hypot(self._x[:, 0], self._x[:, 1]) < params.sensing_radius * 1.1)
+        self._x, self._P, self._q = self._x[keep], self._P[keep], self._q[keep]
+        self._nis, self._misses, self._hits = self._nis[keep], self._misses[keep], self._hits[keep]
+        if unmatched_detections:
+            new = np.asarray(unmatched_detections)
+            self._x = np.vstack((self._x, detections[new]))
+            self._P = np.concatenate((self._P, covariances[new]))
+            self._q = np.concatenate((self._q, np.full(new.size, params.process_noise_max)))
+            self._nis = np.concatenate((self._nis, np.full(new.size, 2.0)))
+            self._misses = np.concatenate((self._misses, np.zeros(new.size, dtype=int)))
+            self._hits = np.concatenate((self._hits, np.ones(new.size, dtype=int)))
+        return self.estimate()
+
+    def estimate(self) -> NeighbourEstimate:
+        """The current estimates (neighbours seen in the last ``miss_limit`` steps)."""
+        sigmas = np.sqrt(0.5 * (self._P[:, 0, 0] + self._P[:, 1, 1]))
+        return NeighbourEstimate(self._x.copy(), sigmas, self._hits.copy())
+
+    def _predict(self, ego: EgoMotion) -> KalmanFilter:
+        """Eqs. (2)-(3), carried into the new body frame by the robot's own motion."""
+        count = len(self)
+        F_one, offset = ego.transform()
+        # Own-motion uncertainty: the command may not be what happened (a blocked move).
+        ego_sigma = 0.1 * ego.translation + 0.05 * abs(ego.dtheta)
+        q = self._q if self.params.adaptive else np.full(count, self.params.process_noise_max)
+        kf = KalmanFilter(dim_x=2 * count, dim_z=2)
+        kf.x = self._x.reshape(-1, 1).copy()
+        kf.P = _block_diagonal(self._P)
+        kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=np.eye(2 * count),
+                   F=np.kron(np.eye(count), F_one),
+                   Q=np.kron(np.diag(q * q + ego_sigma * ego_sigma), np.eye(2)))
+        return kf
+
+    def _associate(self, kf: KalmanFilter, detections: np.ndarray, covariances: np.ndarray
+                   ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+        count = len(detections)
+        tracks = len(self)
+        if not count:
+            return [], list(range(tracks)), []
+        # Mahalanobis distance of every (track, detection) pair, 2x2 inverses in closed form.
+        x = kf.x.reshape(-1, 2)
+        S = _diagonal_blocks(kf.P)[:, None, :, :] + covariances[None, :, :, :]
+        innovation = detections[None, :, :] - x[:, None, :]
+        a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
+        u, v = innovation[..., 0], innovation[..., 1]
+        d2 = (d * u * u - (b + c) * u * v + a * v * v) / (a * d - b * c)
+        cost = np.where(d2 < _GATE_CHI2, d2, _FAR)
+        rows, columns = linear_sum_assignment(cost)
+        matches = [(int(r), int(c)) for r, c in zip(rows, columns) if cost[r, c] < _FAR]
+        matched_rows = {r for r, _ in matches}
+        matched_columns = {c for _, c in matches}
+        return (matches, [r for r in range(tracks) if r not in matched_rows],
+                [c for c in range(count) if c not in matched_columns])
+
+    def _update(self, kf: KalmanFilter, matches: list[tuple[int, int]], detections: np.ndarray,
+                covariances: np.ndarray) -> None:
+        """Eqs. (4)-(8) for the matched neighbours, then the adaptation of their W."""
+        tracks = np.array([t for t, _ in matches])
+        readings = np.array([d for _, d in matches])
+        H = np.zeros((2 * len(matches), 2 * len(self)))
+        for row, track in enumerate(tracks):
+            H[2 * row:2 * row + 2, 2 * track:2 * track + 2] = np.eye(2)
+        kf.dim_z = H.shape[0]
+        kf.update(detections[readings].reshape(-1, 1), R=_block_diagonal(covariances[readings]),
+                  H=H)
+        self._misses[tracks] = 0
+        self._hits[tracks] += 1
+        if not self.params.adaptive:
+            return
+        # filterpy keeps this update's innovation y and the inverse of its covariance, SI.
+        y = kf.y.reshape(-1, 2)
+        SI = _diagonal_blocks(kf.SI)
+        nis = np.einsum("ki,kij,kj->k", y, SI, y)
+        self._nis[tracks] = 0.85 * self._nis[tracks] + 0.15 * nis
+        grow = self._nis[tracks] > 3.0
+        shrink = self._nis[tracks] < 2.2
+        q = self._q[tracks]
+        q = np.where(grow, np.minimum(self.params.process_noise_max, q * 1.5), q)
+        q = np.where(shrink, np.maximum(self.params.process_noise_min, q * 0.93), q)
+        self._q[tracks] = q
+
+
+@dataclass(frozen=True)
+class BorderEstimate:
+    """The border as seen from the robot, body frame.
+
+    Attributes:
+        feet: (m, 2) nearest border point of each ring seen, metres.
+        tangents: (m,) border direction at that point, radians, free space on its left.
+        distances: (m,) distance from the robot to that point, metres.
+    """
+
+    feet: np.ndarray
+    tangents: np.ndarray
+    distances: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.distances.size)
+
+    def nearest(self) -> int | None:
+        """Index of the nearest border reading, or None if no border is seen."""
+        return int(np.argmin(self.distances)) if self.distances.size else None
+
+
+class _BorderTrack:
+    __slots__ = ("kf", "misses")
+
+    def __init__(self, distance: float, tangent: float, R: np.ndarray) -> None:
+        kf = KalmanFilter(dim_x=2, dim_z=2)
+        kf.x = np.array([[distance], [tangent]])
+        kf.P = R.copy()
+        kf.H = np.eye(2)
+        self.kf = kf
+        self.misses = 0
+
+    def foot(self) -> np.ndarray:
+        distance, tangent = self.kf.x[0, 0], self.kf.x[1, 0]
+        # Free space is left of the tangent, so the border lies to its right.
+        return distance * np.array([math.sin(tangent), -math.cos(tangent)])
+
+
+class BorderTracker:
+    """One line filter per border reading (wall or obstacle), carried by ego-motion."""
+
+    def __init__(self, params: EstimatorParams) -> None:
+        self.params = params
+        self._tracks: list[_BorderTrack] = []
+
+    def step(self, feet: np.ndarray, tangents: np.ndarray, ego: EgoMotion) -> BorderEstimate:
+        """Absorb this step's border readings: (m, 2) nearest points and (m,) directions."""
+        feet = np.asarray(feet, dtype=float).reshape(-1, 2)
+        tangents = np.asarray(tangents, dtype=float).reshape(-1)
+        params = self.params
+        if not params.filtered:
+            return BorderEstimate(feet.copy(), tangents.copy(), np.hypot(feet[:, 0], feet[:, 1]))
+        translation = np.array([ego.dx, ego.dy])
+        for track in self._tracks:
+            distance, tangent = track.kf.x[0, 0], track.kf.x[1, 0]
+            inward = np.array([-math.sin(tangent), math.cos(tangent)])
+            # Moving along the inward normal takes the robot away from the border.
+            moved = float(inward @ translation)
+            track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=np.eye(2), F=np.eye(2),
+                             Q=np.diag([(0.02 + 0.2 * ego.translation) ** 2,
+                                        (0.01 + 0.3 * ego.translation) ** 2]))
+        unmatched = list(range(len(self._tracks)))
+        for foot, tangent in zip(feet, tangents):
+            distance = math.hypot(foot[0], foot[1])
+            R = np.diag([(params.range_noise * max(distance, 0.05)) ** 2 + 1e-6,
+                         params.bearing_noise ** 2 + 1e-6])
+            best, best_gap = None, 0.5 * params.sensing_radius
+            for index in unmatched:
+                gap = float(np.hypot(*(self._tracks[index].foot() - foot)))
+                if gap < best_gap:
+                    best, best_gap = index, gap
+            if best is None:
+                self._tracks.append(_BorderTrack(distance, tangent, R))
+                continue
+            unmatched.remove(best)
+            track = self._tracks[best]
+            # Compare angles on the same branch before the linear update.
+            predicted = track.kf.x[1, 0]
+            z = np.array([[distance], [predicted + wrap(tangent - predicted)]])
+            track.kf.update(z, R=R)
+            track.kf.x[1, 0] = wrap(track.kf.x[1, 0])
+            track.misses = 0
+        for index in unmatched:
+            self._tracks[index].misses += 1
+        self._tracks = [t for t in self._tracks
+                        if t.misses <= params.miss_limit and t.kf.x[0, 0] < params.sensing_radius]
+        if not self._tracks:
+            return BorderEstimate(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+        return BorderEstimate(np.array([t.foot() for t in self._tracks]),
+                              np.array([t.kf.x[1, 0] for t in self._tracks]),
+                              np.array([max(t.kf.x[0, 0], 0.0) for t in self._tracks]))

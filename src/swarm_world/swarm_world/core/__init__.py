@@ -1,0 +1,1 @@
+"""Pure core: numpy/shapely/scipy only, never rclpy."""

@@ -1,0 +1,93 @@
+"""Free-space geometry over shapely, vectorised over all robots.
+
+All inputs and outputs are in the ``world`` frame, metres and radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LinearRing, Polygon
+
+
+@dataclass(frozen=True)
+class BorderPoints:
+    """The nearest point of each border ring, per robot, world frame.
+
+    Attributes:
+        robot: (m,) index of the robot each row belongs to.
+        ring: (m,) index of the ring (0 = exterior wall, 1.. = obstacles).
+        points: (m, 2) nearest border points, metres.
+        tangents: (m,) direction of the border at that point, radians, oriented so that free
+            space is on its left.
+        distances: (m,) robot-to-point distances, metres.
+    """
+
+    robot: np.ndarray
+    ring: np.ndarray
+    points: np.ndarray
+    tangents: np.ndarray
+    distances: np.ndarray
+
+
+class FreeSpace:
+    """A polygon with holes: walls (its exterior) and obstacles (its holes).
+
+    The polygon must be oriented (exterior counter-clockwise, holes clockwise), as
+    :func:`swarm_world.core.scenario.load_scenario` returns it, so that walking along any ring
+    keeps free space on the left.
+    """
+
+    def __init__(self, polygon: Polygon) -> None:
+        self.polygon = polygon
+        self.rings: list[LinearRing] = [polygon.exterior, *polygon.interiors]
+        self.boundary = polygon.boundary
+        self._lengths = np.array([ring.length for ring in self.rings])
+        shapely.prepare(self.polygon)
+        shapely.prepare(self.boundary)
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        """(n,) whether each point is in free space (not on or beyond the border)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        return shapely.contains_xy(self.polygon, xy[:, 0], xy[:, 1])
+
+    def distance_to_border(self, xy: np.ndarray) -> np.ndarray:
+        """(n,) distance from each point to the nearest border (wall or obstacle), metres."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        return shapely.distance(self.boundary, shapely.points(xy))
+
+    def discs_fit(self, xy: np.ndarray, radius: float) -> np.ndarray:
+        """(n,) whether a disc of ``radius`` metres at each point lies inside free space."""
+        return self.contains(xy) & (self.distance_to_border(xy) >= radius)
+
+    def nearest_border(self, xy: np.ndarray, within: float) -> BorderPoints:
+        """The nearest point of every ring closer than ``within`` metres to each point."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        points = shapely.points(xy)
+        rows: list[tuple[np.ndarray, ...]] = []
+        for ring_index, (ring, length) in enumerate(zip(self.rings, self._lengths)):
+            near = np.flatnonzero(shapely.distance(ring, points) < within)
+            if near.size == 0:
+                continue
+            along = shapely.line_locate_point(ring, points[near])
+            foot = shapely.get_coordinates(shapely.line_interpolate_point(ring, along))
+            # The tangent from two points just around the foot; rings are closed, so wrap.
+            step = min(1e-3, 0.25 * length)
+            ahead = shapely.get_coordinates(
+                shapely.line_interpolate_point(ring, np.mod(along + step, length)))
+            behind = shapely.get_coordinates(
+                shapely.line_interpolate_point(ring, np.mod(along - step, length)))
+            direction = ahead - behind
+            tangents = np.arctan2(direction[:, 1], direction[:, 0])
+            distances = np.hypot(*(foot - xy[near]).T)
+            rows.append((near, np.full(near.size, ring_index), foot, tangents, distances))
+        if not rows:
+            empty = np.zeros(0)
+            return BorderPoints(empty.astype(int), empty.astype(int), np.zeros((0, 2)), empty,
+                                empty)
+        robot, ring, foot, tangents, distances = (np.concatenate(parts) for parts in zip(*rows))
+        order = np.lexsort((ring, robot))
+        return BorderPoints(robot[order], ring[order], foot[order], tangents[order],
+                            distances[order])
