@@ -6,6 +6,7 @@ lockstep, so what it shows is what the ROS swarm does for the same seed, minus t
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -90,7 +91,8 @@ def start(scenario: Scenario, robot_overrides: dict | None = None,
         poses = spread(scenario.robots, scenario.initial_region(), free_space,
                        scenario.min_separation, scenario.body.radius, rng)
     params = robot_params_for(scenario, **(robot_overrides or {}))
-    cores = [RobotCore(params) for _ in range(poses.shape[0])]
+    cores = [RobotCore(dataclasses.replace(params, seed=scenario.seed * 100_003 + index))
+             for index in range(poses.shape[0])]
     return HeadlessRun(scenario, np.asarray(poses, dtype=float), cores, rng, free_space)
 
 

@@ -48,7 +48,8 @@ class RobotParams:
     gain: float = 1.0
     turn_gain: float = 3.0
     dead_band: float = 0.02
-    safety_distance: float = 0.6
+    safety_distance: float = 0.4
+    seed: int = 0
     controller: ControllerParams = field(init=False, repr=False)
     estimator: EstimatorParams = field(init=False, repr=False)
 
@@ -102,7 +103,8 @@ class RobotCore:
         if params.law == "paper":
             self.law = PaperLaw(PaperParams(spacing=params.spacing))
         else:
-            self.law = LatticeLaw(LatticeParams(spacing=params.spacing))
+            self.law = LatticeLaw(LatticeParams(spacing=params.spacing),
+                                  np.random.default_rng(params.seed))
         self._last_stamp_ns: int | None = None
         self._last_command = (0.0, 0.0)
 
@@ -122,6 +124,8 @@ class RobotCore:
         self._last_stamp_ns = stamp_ns
         dx, dy, dtheta = arc_displacement(*self._last_command, dt)
         ego = EgoMotion(float(dx), float(dy), float(dtheta))
+        if isinstance(self.law, LatticeLaw):
+            self.law.carry(ego.transform())
         perception = Perception(self.neighbours.step(detections, ego),
                                 self.border.step(border_feet, border_tangents, ego))
         decision = self.law.decide(perception)
