@@ -24,8 +24,9 @@ from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
-from swarm_world.bag import BagWriter, QoSDescription, message_definition
 from visualization_msgs.msg import Marker, MarkerArray
+
+from swarm_world.bag import BagWriter, QoSDescription, message_definition
 
 T0 = 1_700_000_000_000_000_000  # a wall-clock-like epoch time, ns
 SEPARATOR = "=" * 80

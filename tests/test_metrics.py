@@ -10,6 +10,7 @@ import pytest
 import shapely
 from scipy.integrate import quad
 from shapely.geometry import Polygon, box
+
 from swarm_world.core import metrics as m
 
 SQRT3 = math.sqrt(3.0)

@@ -1,7 +1,8 @@
 """The world core and N robot cores in one process, without ROS: for tests, tuning and studies.
 
-This runs exactly the code the nodes run (sensing, kinematics, each robot's ``RobotCore``) in
-lockstep, so what it shows is what the ROS swarm does for the same seed, minus the transport.
+This runs exactly the code the nodes run (``World`` for sensing and kinematics, one
+``RobotCore`` per robot) in lockstep, so what it shows is what the ROS swarm does for the same
+seed, minus the transport.
 """
 
 from __future__ import annotations
@@ -12,72 +13,74 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_robot.core.robot import RobotCore, RobotParams
-from swarm_world.core import metrics
-from swarm_world.core.geometry import FreeSpace
-from swarm_world.core.kinematics import clamp_commands, step_bodies
-from swarm_world.core.placement import spread
+from swarm_robot.core.robot import RobotCore, RobotParams, StepResult
 from swarm_world.core.scenario import Scenario
-from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
+from swarm_world.core.world import World
 
 
 def robot_params_for(scenario: Scenario, **overrides: object) -> RobotParams:
     """The robot parameters a scenario implies (what the orchestrator passes to robot nodes)."""
     values: dict[str, object] = dict(
         spacing=scenario.spacing, sensing_radius=scenario.sensing.radius,
-        range_noise=max(scenario.sensing.range_noise, 1e-3),
-        bearing_noise=max(scenario.sensing.bearing_noise, 1e-3),
+        range_noise=max(scenario.sensing.range_noise, 0.01),
+        bearing_noise=max(scenario.sensing.bearing_noise, 0.002),
         max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate)
     values.update(overrides)
     return RobotParams(**values)
 
 
+def robot_seed(scenario: Scenario, index: int) -> int:
+    """The seed of robot ``index``'s own random choices (the orchestrator uses the same)."""
+    return scenario.seed * 100_003 + index
+
+
 @dataclass
 class HeadlessRun:
-    """State and history of a headless run."""
+    """A world and its robots' cores, advanced together."""
 
-    scenario: Scenario
-    poses: np.ndarray
-    cores: list[RobotCore]
-    rng: np.random.Generator
-    free_space: FreeSpace
-    step: int = 0
-    contacts: int = 0
-    min_distance: float = float("inf")
+    world: World
+    cores: dict[str, RobotCore]
     history: list[dict] = field(default_factory=list)
-    last_results: list = field(default_factory=list)
+    last_results: list[StepResult] = field(default_factory=list)  # in ``world.names`` order
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.world.scenario
+
+    @property
+    def poses(self) -> np.ndarray:
+        return self.world.poses()
+
+    @property
+    def step(self) -> int:
+        return self.world.step
 
     @property
     def time(self) -> float:
-        return self.step * self.scenario.dt
+        return self.world.time
+
+    @property
+    def contacts(self) -> int:
+        return self.world.contacts
+
+    @property
+    def min_distance(self) -> float:
+        """Smallest distance between two robots over the run so far, metres."""
+        return self.world.min_distance
 
     def advance(self) -> None:
-        scenario = self.scenario
-        noise = NoiseModel(scenario.sensing.range_noise, scenario.sensing.bearing_noise)
-        stamp_ns = int(round(self.step * scenario.dt * 1e9))
-        detections = sense_robots(self.poses, scenario.sensing.radius, noise, self.rng)
-        borders = sense_border(self.poses, self.free_space, scenario.sensing.radius, noise,
-                               self.rng)
-        results = [core.step(stamp_ns, detections[i], *borders[i])
-                   for i, core in enumerate(self.cores)]
-        self.last_results = results
-        commands = clamp_commands(np.array([[r.u, r.omega] for r in results]),
-                                  scenario.body.max_speed, scenario.body.max_turn_rate)
-        outcome = step_bodies(self.poses, commands, scenario.dt, self.free_space,
-                              scenario.body.radius)
-        self.contacts += len(outcome.contact_pairs)
-        self.poses = outcome.poses
-        self.min_distance = min(self.min_distance,
-                                metrics.min_pairwise_distance(self.poses[:, :2]))
-        self.step += 1
+        stamp_ns = self.world.stamp_ns
+        self.last_results = []
+        for name, reading in self.world.sense().items():
+            result = self.cores[name].step(stamp_ns, reading.detections, reading.border_feet,
+                                           reading.border_tangents)
+            self.last_results.append(result)
+            self.world.set_command(name, result.u, result.omega)
+        self.world.advance()
 
     def metrics(self) -> dict:
-        scenario = self.scenario
-        values = metrics.compute_metrics(self.poses[:, :2], scenario.spacing,
-                                         scenario.sensing.radius, scenario.free_space,
-                                         scenario.body.radius)
-        values["contacts"] = self.contacts
-        values["min_distance_run"] = self.min_distance / scenario.spacing
+        values = self.world.metrics()
+        values["min_distance_run"] = self.world.min_distance / self.scenario.spacing
         values["time"] = self.time
         return values
 
@@ -85,15 +88,11 @@ class HeadlessRun:
 def start(scenario: Scenario, robot_overrides: dict | None = None,
           poses: np.ndarray | None = None) -> HeadlessRun:
     """A run at step 0: robots spread by the scenario's placement (or at ``poses``)."""
-    rng = np.random.default_rng(scenario.seed)
-    free_space = FreeSpace(scenario.free_space)
-    if poses is None:
-        poses = spread(scenario.robots, scenario.initial_region(), free_space,
-                       scenario.min_separation, scenario.body.radius, rng)
+    world = World(scenario, poses)
     params = robot_params_for(scenario, **(robot_overrides or {}))
-    cores = [RobotCore(dataclasses.replace(params, seed=scenario.seed * 100_003 + index))
-             for index in range(poses.shape[0])]
-    return HeadlessRun(scenario, np.asarray(poses, dtype=float), cores, rng, free_space)
+    cores = {name: RobotCore(dataclasses.replace(params, seed=robot_seed(scenario, index)))
+             for index, name in enumerate(world.names)}
+    return HeadlessRun(world, cores)
 
 
 def run(scenario: Scenario, steps: int, robot_overrides: dict | None = None,

@@ -18,8 +18,10 @@ setup(
     zip_safe=True,
     maintainer="swarm maintainers",
     maintainer_email="maintainers@example.com",
-    description="One swarm robot node: per-neighbour Kalman filters, interaction law, unicycle control.",
+    description="One swarm robot: per-neighbour Kalman filters, interaction law, unicycle control.",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["robot = swarm_robot.robot_node:main"]},
+    entry_points={"console_scripts": [
+        "robot = swarm_robot.robot_node:main",
+    ]},
 )

@@ -21,5 +21,8 @@ setup(
     description="The swarm world node: kinematics, geometry, sensing, lockstep, recording.",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["world = swarm_world.world_node:main", "discovery_server = swarm_world.discovery_server:main"]},
+    entry_points={"console_scripts": [
+        "world = swarm_world.world_node:main",
+        "discovery_server = swarm_world.discovery_server:main",
+    ]},
 )

@@ -16,6 +16,9 @@ What the profiles pin down:
   bursts from every client at start-up;
 * ``mutation_tries`` 1000: Fast DDS picks a participant id by trying ports one after another and
   gives up after 100 by default, which caps a domain at ~100 processes per host;
+* data sharing off in the default writer and reader profiles: Fast DDS otherwise shares
+  bounded samples (Twist, Clock) through /dev/shm segments, which a SIGKILLed robot leaves
+  behind, and we saw a writer's thread spin at 20% CPU once its peers were gone;
 * discovery protocol CLIENT (robots, world, supervisor), SERVER (one process,
   ``swarm_world.discovery_server``) or SUPER_CLIENT (a user's ``ros2`` CLI, graph tests), which
   sees the whole graph where a CLIENT only learns what it needs.
@@ -70,7 +73,8 @@ class DdsConfig:
         if not 0 <= self.domain_id <= 101:
             raise ValueError(f"ROS_DOMAIN_ID must be in 0..101, got {self.domain_id}")
         if not 1024 <= self.server_port <= 65535:
-            raise ValueError(f"discovery server port must be in 1024..65535, got {self.server_port}")
+            raise ValueError(f"discovery server port must be in 1024..65535, got "
+                             f"{self.server_port}")
 
     def profile(self, role: str) -> Path:
         """Path of the XML profile for ``role`` (server, client or super_client)."""
@@ -96,6 +100,15 @@ def _transport() -> str:
       <receiveBufferSize>{SOCKET_BUFFER_BYTES}</receiveBufferSize>
     </transport_descriptor>
   </transport_descriptors>"""
+
+
+def _endpoints() -> str:
+    return """  <data_writer profile_name="swarm_writer" is_default_profile="true">
+    <qos><data_sharing><kind>OFF</kind></data_sharing></qos>
+  </data_writer>
+  <data_reader profile_name="swarm_reader" is_default_profile="true">
+    <qos><data_sharing><kind>OFF</kind></data_sharing></qos>
+  </data_reader>"""
 
 
 def _locator(port: int) -> str:
@@ -133,6 +146,7 @@ def profile_xml(role: str, server_port: int) -> str:
       </builtin>
     </rtps>
   </participant>
+{_endpoints()}
 </profiles>
 </dds>
 """

@@ -121,7 +121,7 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
 
 def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarray,
                   robot_radius: float, rings: list[np.ndarray]) -> MarkerArray:
-    """Robots (cylinders with a heading arrow), and the borders as line strips, frame ``world``.
+    """Robots (flat discs with a heading line), and the borders as line strips, frame ``world``.
 
     Args:
         stamp_ns: sim time, nanoseconds.
@@ -135,7 +135,7 @@ def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarr
     markers = [Marker(action=Marker.DELETEALL, ns="robots", id=0)]
     markers[0].header.stamp = stamp
     markers[0].header.frame_id = WORLD_FRAME
-    discs = Marker(ns="robots", id=1, type=Marker.CYLINDER_LIST, action=Marker.ADD)
+    discs = Marker(ns="robots", id=1, type=Marker.SPHERE_LIST, action=Marker.ADD)
     arrows = Marker(ns="headings", id=2, type=Marker.LINE_LIST, action=Marker.ADD)
     for marker in (discs, arrows):
         marker.header.stamp = stamp
@@ -166,7 +166,8 @@ def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarr
     for label, (x, y) in zip(labels, np.asarray(xy)):
         label.header.stamp = stamp
         label.header.frame_id = WORLD_FRAME
-        label.pose.position.x, label.pose.position.y, label.pose.position.z = float(x), float(y), 0.3
+        label.pose.position.x, label.pose.position.y = float(x), float(y)
+        label.pose.position.z = 0.3
         label.pose.orientation.w = 1.0
         label.scale.z = 0.2
         label.color = _color(0.1, 0.1, 0.1)

@@ -90,7 +90,7 @@ def sweep(unit_neighbours: np.ndarray, start: int, clockwise: bool, width: float
 
 
 def reparation_area_contains(angle: float, last: float, first: float) -> bool:
-    """Whether ``angle`` lies in A(r): clockwise from p_ln's bearing ``last`` to p_rn's ``first``."""
+    """Whether ``angle`` lies in A(r): clockwise from p_ln's bearing ``last`` to p_rn's."""
     span = (last - first) % (2.0 * math.pi)
     offset = (last - angle) % (2.0 * math.pi)
     return 0.0 < offset < span

@@ -42,7 +42,7 @@ def apex(a: np.ndarray, b: np.ndarray, side: np.ndarray, spacing: float) -> np.n
 
 
 def project_on_line(point: np.ndarray, origin: np.ndarray, direction: float) -> np.ndarray:
-    """Orthogonal projection of ``point`` on the line through ``origin`` with angle ``direction``."""
+    """Orthogonal projection of ``point`` on the line through ``origin`` at angle ``direction``."""
     unit = np.array([math.cos(direction), math.sin(direction)])
     return origin + float(np.dot(point - origin, unit)) * unit
 

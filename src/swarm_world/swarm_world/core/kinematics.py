@@ -15,7 +15,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from swarm_msgs_py.motion import arc_displacement
-
 from swarm_world.core.geometry import FreeSpace
 
 

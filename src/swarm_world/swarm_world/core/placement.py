@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon
 from scipy.spatial import cKDTree
+from shapely.geometry import Polygon
 
 from swarm_world.core.geometry import FreeSpace
 

@@ -3,7 +3,8 @@
 A scenario is a YAML mapping (``ros2_ws/scenarios/*.yaml``; the format is documented in
 ``docs/scenarios.md``). Every length is in metres in the ``world`` frame, every angle in radians
 unless the key says ``_deg``, every time in seconds. Loading validates everything up front and
-fails with one line naming the file and the key: ``scenario flat.yaml: robots: must be > 0, got -3``.
+fails with one line naming the file and the key:
+``scenario flat.yaml: robots: must be > 0, got -3``.
 """
 
 from __future__ import annotations
@@ -362,7 +363,7 @@ def _arc(raw: Any, key: str, context: _Context) -> list[tuple[float, float]]:
 
 
 def _shape(raw: Any, key: str, context: _Context) -> Polygon:
-    """One region: {rect: [xmin, ymin, xmax, ymax]}, {circle: {center, radius}}, {polygon: [...]}."""
+    """One region: {rect: [xmin, ymin, xmax, ymax]}, {circle: {center, radius}} or {polygon}."""
     if not isinstance(raw, dict) or len(raw) != 1:
         raise context.fail(key, "must be one of {rect: [...]}, {circle: {...}}, {polygon: [...]}")
     (kind, value), = raw.items()
@@ -384,12 +385,18 @@ def _shape(raw: Any, key: str, context: _Context) -> Polygon:
         return Point(float(center[0]), float(center[1])).buffer(
             radius, quad_segs=max(4, segments // 4))
     if kind == "polygon":
-        polygon = Polygon(_points(value, f"{key}.polygon", context))
+        polygon = _polygon(_points(value, f"{key}.polygon", context), f"{key}.polygon", context)
         if not polygon.is_valid or polygon.area <= 0.0:
             raise context.fail(f"{key}.polygon", f"is not a simple polygon "
                                f"({shapely.is_valid_reason(polygon)})")
         return polygon
     raise context.fail(key, f"unknown shape {kind!r}; expected rect, circle or polygon")
+
+
+def _polygon(points: list[tuple[float, float]], key: str, context: _Context) -> Polygon:
+    if len(points) < 3:
+        raise context.fail(key, f"a polygon needs at least 3 points, got {len(points)}")
+    return Polygon(points)
 
 
 def _free_space(raw: Any, context: _Context) -> Polygon:
@@ -402,7 +409,8 @@ def _free_space(raw: Any, context: _Context) -> Polygon:
     if isinstance(exterior, dict):
         outer = _shape(exterior, "free_space.exterior", context)
     else:
-        outer = Polygon(_points(exterior, "free_space.exterior", context))
+        outer = _polygon(_points(exterior, "free_space.exterior", context),
+                         "free_space.exterior", context)
     obstacles_raw = raw.get("obstacles") or []
     if not isinstance(obstacles_raw, list):
         raise context.fail("free_space.obstacles", "must be a list of shapes")

@@ -1,0 +1,22 @@
+# Defaults of the world node (swarm_world world_node). `scripts/swarm run` sets the scenario,
+# robot count, seed, time limit and bag path from its flags. Wall seconds unless it says sim.
+world:
+  ros__parameters:
+    scenario_file: ""           # path of a scenario YAML (ros2_ws/scenarios/*.yaml)
+    robots: 0                   # 0: the scenario's count
+    seed: -1                    # -1: the scenario's seed
+    max_time: 0.0               # sim s; 0: the scenario's
+    lockstep: true              # wait for every robot each step (false: free-running)
+    step_deadline: 2.0          # s
+    join_deadline: 30.0         # s to wait for a robot's first answer
+    failure_timeout: 5.0        # s of silence after a deadline: the robot has failed
+    realtime_factor: 1.0        # free-running only: sim s per wall s
+    bag_path: ""                # empty: no recording
+    record_detections: true     # record detections, border, reports of every robot
+    status_period: 0.5          # s between /diagnostics
+    markers_every: 10           # steps between /swarm/markers
+    metrics_every: 10           # steps between metric updates
+    stop_when_converged: true
+    converged_share: 0.95       # within d_u +-5% share that counts as converged
+    settle_time: 10.0           # sim s converged and still before the run ends
+    keep_failed_bodies: false   # failed robots stay as obstacles

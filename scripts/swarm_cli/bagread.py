@@ -1,0 +1,93 @@
+"""Reading a swarm bag back: ground truth frames, rosters, events, status, reports.
+
+Uses the ``mcap`` reader and the contract's CDR codecs (``swarm_msgs_py.convert``) for the
+per-step streams; low-rate DiagnosticArrays go through ``rclpy.serialization``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+
+from swarm_msgs_py import convert, messages, names
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Ground truth at one step: robot names and their poses (world frame)."""
+
+    stamp_ns: int
+    names: list[str]
+    xy: np.ndarray  # (n, 2) metres
+    yaw: np.ndarray  # (n,) radians
+
+
+def mcap_path(bag: Path) -> Path:
+    """The .mcap file of a bag folder (or the file itself)."""
+    bag = Path(bag)
+    if bag.is_file():
+        return bag
+    files = sorted(bag.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"no .mcap file in {bag}")
+    return files[0]
+
+
+def _messages(bag: Path, topics: list[str]) -> Iterator[tuple[str, int, bytes]]:
+    with mcap_path(bag).open("rb") as stream:
+        reader = make_reader(stream)
+        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            yield channel.topic, message.log_time, message.data
+
+
+def frames(bag: Path, every: int = 1) -> Iterator[Frame]:
+    """Ground-truth frames in time order (every ``every``-th), each with its roster."""
+    roster: list[str] = []
+    count = 0
+    for topic, _, data in _messages(bag, [names.ROSTER_TOPIC, names.GROUND_TRUTH_TOPIC]):
+        if topic == names.ROSTER_TOPIC:
+            roster = messages.parse_roster(deserialize_message(data, DiagnosticArray))
+            continue
+        if count % every == 0:
+            truth = convert.decode_pose_array(data, topic)
+            if len(roster) != truth.positions.shape[0]:
+                raise ValueError(f"ground truth at {truth.stamp_ns} ns has "
+                                 f"{truth.positions.shape[0]} poses for {len(roster)} names")
+            yield Frame(truth.stamp_ns, list(roster), truth.xy.copy(), truth.yaw)
+        count += 1
+
+
+def last_frame(bag: Path) -> Frame | None:
+    last = None
+    for frame in frames(bag):
+        last = frame
+    return last
+
+
+def events(bag: Path) -> list[messages.SwarmEvent]:
+    found: list[messages.SwarmEvent] = []
+    for _, _, data in _messages(bag, [names.EVENTS_TOPIC]):
+        found.extend(messages.parse_events(deserialize_message(data, DiagnosticArray)))
+    return found
+
+
+def statuses(bag: Path) -> list[dict[str, str]]:
+    found = []
+    for _, _, data in _messages(bag, [names.STATUS_TOPIC]):
+        status = messages.parse_status(deserialize_message(data, DiagnosticArray))
+        if status is not None:
+            found.append(status)
+    return found
+
+
+def reports(bag: Path, robot_names: list[str]) -> Iterator[tuple[str, convert.PoseArrayData]]:
+    """Every robot's neighbours reports (the two neighbours it chose), in time order."""
+    topics = {names.robot_topic(n, names.NEIGHBOURS): n for n in robot_names}
+    for topic, _, data in _messages(bag, list(topics)):
+        yield topics[topic], convert.decode_pose_array(data, topic)

@@ -1,0 +1,102 @@
+"""The `scripts/swarm` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from swarm_cli import procs
+
+
+def _run(args: argparse.Namespace) -> int:
+    from swarm_cli.run import options_from_args, run
+
+    return run(options_from_args(args))
+
+
+def _clean(args: argparse.Namespace) -> int:
+    from swarm_cli.run import RUNS
+
+    folders = [Path(p) for p in args.run_dirs] or sorted(p for p in RUNS.glob("*") if p.is_dir()
+                                                          and not p.is_symlink())
+    for folder in folders:
+        ended = procs.clean(folder)
+        if ended:
+            print(f"{folder}: killed {len(ended)} leftover process groups: {' '.join(ended)}")
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    import json
+
+    from swarm_cli import analysis
+    from swarm_world.core.scenario import load_scenario
+
+    run_dir = Path(args.run_dir)
+    previous = {}
+    if (run_dir / "summary.json").exists():
+        previous = json.loads((run_dir / "summary.json").read_text())
+    scenario_file = args.scenario or previous.get("scenario_file")
+    if not scenario_file:
+        raise SystemExit("swarm analyze: no summary.json to take the scenario from; pass "
+                         "--scenario")
+    scenario = load_scenario(scenario_file)
+    if previous.get("robots"):
+        scenario = scenario.with_overrides(robots=previous["robots"])
+    keep = {k: v for k, v in previous.items() if k not in ("metrics", "series", "events",
+                                                           "world")}
+    summary = analysis.summarize(run_dir, scenario, keep)
+    print(json.dumps(summary["metrics"], indent=2))
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="scripts/swarm", description=(
+        "Run, watch, record and measure a swarm of ROS 2 robot processes that spreads into a "
+        "triangle lattice (Lee & Chong)."))
+    sub = top.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="start a swarm, run it to convergence, leave a run folder")
+    run.add_argument("--scenario", default="flat",
+                     help="scenario name in ros2_ws/scenarios or a YAML path (default: flat)")
+    run.add_argument("--robots", type=int, help="number of robot processes (default: scenario)")
+    run.add_argument("--seed", type=int, help="seed of placement and noise (default: scenario)")
+    run.add_argument("--max-time", type=float, help="stop at this sim time, s")
+    run.add_argument("--law", choices=["lattice", "paper"], default="lattice",
+                     help="interaction law (default: lattice)")
+    run.add_argument("--raw", dest="filtered", action="store_false", default=True,
+                     help="no Kalman filter: robots use each step's raw readings")
+    run.add_argument("--noise", type=float, help="range noise sigma, fraction (default: scenario)")
+    run.add_argument("--realtime", dest="lockstep", action="store_false", default=True,
+                     help="free-running at real time instead of lockstep")
+    run.add_argument("--no-record-detections", dest="record_detections", action="store_false",
+                     default=True, help="record only ground truth, commands, clock, events")
+    run.add_argument("--no-stop", dest="stop_when_converged", action="store_false",
+                     default=True, help="run to --max-time even once converged")
+    run.add_argument("--run-dir", type=Path, help="run folder (default: ros2_ws/runs/<time>-...)")
+    run.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: random in 1..101)")
+    run.add_argument("--discovery-port", type=int, help="discovery server UDP port (default: free)")
+    run.add_argument("--step-deadline", type=float, help="lockstep deadline per step, wall s")
+    run.add_argument("--max-wall-time", type=float, help="give up after this many wall s")
+    run.add_argument("--quiet", action="store_true", help="print only errors")
+    run.set_defaults(handler=_run)
+
+    analyze = sub.add_parser("analyze", help="recompute summary.json and final.png from a bag")
+    analyze.add_argument("run_dir")
+    analyze.add_argument("--scenario", help="scenario YAML (default: from summary.json)")
+    analyze.set_defaults(handler=_analyze)
+
+    clean = sub.add_parser("clean", help="kill processes a crashed run left behind (pids.json)")
+    clean.add_argument("run_dirs", nargs="*", help="run folders (default: all)")
+    clean.set_defaults(handler=_clean)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    return int(args.handler(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,340 @@
+"""``scripts/swarm run``: start a swarm, watch it, stop it, and leave a run folder.
+
+A run folder (``ros2_ws/runs/<time>-<scenario>-<n>``) holds: ``bag/`` (rosbag2 MCAP),
+``summary.json``, ``final.png``, ``params/`` (the exact ROS parameter files used), ``dds/``
+(the Fast DDS profiles), ``ros2_env.sh`` (source it to inspect the live swarm with your own
+``ros2``), ``logs/`` (one per process) and ``pids.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import random
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from swarm_cli import analysis
+from swarm_cli.procs import ProcessSet, describe_exit
+from swarm_cli.supervisor import Supervisor
+from swarm_msgs_py import dds, names
+from swarm_robot.core.robot import RobotParams
+from swarm_world.core.scenario import Scenario, Sensing, load_scenario
+
+REPO = Path(__file__).resolve().parents[2]
+WORKSPACE = REPO / "ros2_ws"
+SCENARIOS = WORKSPACE / "scenarios"
+PARAMS = WORKSPACE / "params"
+RUNS = WORKSPACE / "runs"
+
+
+def resolve_scenario(name_or_path: str) -> Path:
+    """A scenario name (``flat``) or a path to a scenario YAML."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return path
+    candidate = SCENARIOS / f"{name_or_path}.yaml"
+    if not candidate.exists():
+        known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
+        raise SystemExit(f"swarm: no scenario {name_or_path!r} (known: {known})")
+    return candidate
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Everything `swarm run` was asked for."""
+
+    scenario: str = "flat"
+    robots: int | None = None
+    seed: int | None = None
+    max_time: float | None = None
+    law: str = "lattice"
+    filtered: bool = True
+    noise: float | None = None
+    lockstep: bool = True
+    record_detections: bool = True
+    stop_when_converged: bool = True
+    run_dir: Path | None = None
+    domain_id: int | None = None
+    discovery_port: int | None = None
+    step_deadline: float = 2.0
+    robot_niceness: int = 5
+    max_wall_time: float = 3600.0
+    quiet: bool = False
+
+
+def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
+    path = resolve_scenario(options.scenario)
+    scenario = load_scenario(path)
+    overrides: dict = {}
+    if options.robots is not None:
+        overrides["robots"] = options.robots
+    if options.seed is not None:
+        overrides["seed"] = options.seed
+    if options.max_time is not None:
+        overrides["max_time"] = options.max_time
+    if options.noise is not None:
+        overrides["sensing"] = Sensing(scenario.sensing.radius, options.noise,
+                                       scenario.sensing.bearing_noise if options.noise else 0.0)
+    return path, scenario.with_overrides(**overrides) if overrides else scenario
+
+
+def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
+    """The robot node's parameters: defaults file, then what the scenario fixes, then flags."""
+    values = yaml.safe_load((PARAMS / "robot.yaml").read_text())["/**"]["ros__parameters"]
+    values.update(spacing=scenario.spacing, sensing_radius=scenario.sensing.radius,
+                  # The robot's filter needs a non-zero sensor model even when the world's is.
+                  range_noise=max(scenario.sensing.range_noise, 0.01),
+                  bearing_noise=max(scenario.sensing.bearing_noise, 0.002),
+                  max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate,
+                  law=options.law, filtered=options.filtered)
+    # Fail here, with the field's own message, rather than in 100 robot processes.
+    RobotParams(**values)
+    return values
+
+
+def world_parameters(scenario_path: Path, scenario: Scenario, options: RunOptions,
+                     bag: Path) -> dict:
+    values = yaml.safe_load((PARAMS / "world.yaml").read_text())["world"]["ros__parameters"]
+    values.update(scenario_file=str(scenario_path.resolve()), robots=scenario.robots,
+                  seed=scenario.seed, max_time=float(scenario.max_time),
+                  lockstep=options.lockstep, bag_path=str(bag),
+                  record_detections=options.record_detections,
+                  stop_when_converged=options.stop_when_converged,
+                  step_deadline=float(options.step_deadline))
+    return values
+
+
+def _write_params(path: Path, node: str, values: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({node: {"ros__parameters": values}}, sort_keys=True))
+    return path
+
+
+class _Stop:
+    """Set by SIGINT/SIGTERM; the main loop's finally does the stopping."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signal_name = ""
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handler)
+
+    def _handler(self, signum: int, _frame: object) -> None:
+        if self.event.is_set():
+            return  # a second Ctrl-C while shutting down: already on it
+        self.signal_name = signal.Signals(signum).name
+        self.event.set()
+
+
+class Progress:
+    """One status line, rewritten in place on a terminal, printed now and then otherwise."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
+        self.tty = sys.stdout.isatty()
+        self._last = 0.0
+
+    def show(self, text: str, force: bool = False) -> None:
+        if self.quiet:
+            return
+        now = time.monotonic()
+        if self.tty:
+            sys.stdout.write("\r\033[K" + text)
+            sys.stdout.flush()
+        elif force or now - self._last >= 10.0:
+            print(text, flush=True)
+            self._last = now
+
+    def say(self, text: str) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            sys.stdout.write("\r\033[K")
+        print(text, flush=True)
+
+
+def status_line(status: dict[str, str], expected: int) -> str:
+    phase = status.get("phase", "starting")
+    if phase == "discovery" or not status:
+        return (f"discovering: {status.get('discovered', 0)}/{expected} robots matched, "
+                f"{status.get('wall_time', '0')} s")
+    within5 = float(status.get("within5", 0.0))
+    return (f"t = {float(status.get('sim_time', 0)):7.1f} s  step {status.get('step', 0):>6}  "
+            f"{float(status.get('steps_per_second', 0)):5.1f} steps/s  robots "
+            f"{status.get('robots_alive', '?')}  within d_u±5%: {within5:4.0%}  coordination "
+            f"{float(status.get('coordination_mean', 0)):.2f}  holes {status.get('holes', '?')}"
+            f"  [{phase}]")
+
+
+def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) -> None:
+    """Close our own ROS node, but never hang the orchestrator on a stuck DDS teardown."""
+    closer = threading.Thread(target=supervisor.close, daemon=True)
+    closer.start()
+    closer.join(seconds)
+    if closer.is_alive():
+        progress.say(f"our own ROS node did not shut down within {seconds:.0f} s; leaving it")
+
+
+def run(options: RunOptions) -> int:
+    """The whole run; returns the process exit code (0 on a finished or requested stop)."""
+    scenario_path, scenario = load_run_scenario(options)
+    started = time.monotonic()
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
+    run_dir.mkdir(parents=True, exist_ok=False)
+    latest = RUNS / "latest"
+    if run_dir.parent == RUNS:
+        latest.unlink(missing_ok=True)
+        latest.symlink_to(run_dir.name)
+    progress = Progress(options.quiet)
+    stop = _Stop()
+    stop.install()
+
+    domain = options.domain_id if options.domain_id is not None else random.randint(1, 101)
+    config = dds.write_profiles(run_dir / "dds", domain, options.discovery_port)
+    (run_dir / "ros2_env.sh").write_text(dds.shell_exports(config))
+    robot_params = _write_params(run_dir / "params" / "robot.yaml", "/**",
+                                 robot_parameters(scenario, options))
+    world_params = _write_params(run_dir / "params" / "world.yaml", "world",
+                                 world_parameters(scenario_path, scenario, options,
+                                                  run_dir / "bag"))
+    log_env = {"ROS_LOG_DIR": str(run_dir / "logs" / "ros"), "PYTHONUNBUFFERED": "1"}
+    client_env = {**dds.environment(config, "client"), **log_env}
+    procs = ProcessSet(run_dir)
+    supervisor = None
+    code = 0
+    restarts = 0
+    robot_names = [names.robot_name(i) for i in range(scenario.robots)]
+    shown = run_dir.relative_to(REPO) if run_dir.is_relative_to(REPO) else run_dir
+    progress.say(f"run folder {shown}  (ROS_DOMAIN_ID {domain}, discovery server "
+                 f"127.0.0.1:{config.server_port})")
+    progress.say(f"{scenario.name}: {scenario.robots} robots, law {options.law}, "
+                 f"range noise {scenario.sensing.range_noise:.0%}, "
+                 f"{'filtered' if options.filtered else 'raw readings'}")
+    final_status: dict[str, str] = {}
+    discovery_seconds = None
+    try:
+        procs.start("discovery", ["-m", "swarm_world.discovery_server"],
+                    {**dds.environment(config, "server"), **log_env})
+        procs.start("world", ["-m", "swarm_world.world_node", "--ros-args", "--params-file",
+                              str(world_params)], client_env)
+        supervisor = Supervisor(client_env)
+
+        def robot_argv(name: str, index: int) -> list[str]:
+            return ["--ros-args", "-r", f"__ns:={names.robot_namespace(name)}",
+                    "--params-file", str(robot_params),
+                    "-p", f"seed:={scenario.seed * 100_003 + index}"]
+
+        procs.close_gate()
+        for index, name in enumerate(robot_names):
+            procs.start_robot(name, robot_argv(name, index), client_env, options.robot_niceness)
+        procs.open_gate()
+        launched = time.monotonic()
+        progress.say(f"started {len(robot_names)} robot processes in "
+                     f"{launched - started:.1f} s; waiting for discovery")
+        # Restart a robot only when discovery has stalled without it: while others are still
+        # being found, a restart only adds to the traffic.
+        stall_limit = 20.0
+        discovered_count, progress_at = -1, time.monotonic()
+        while not stop.event.is_set():
+            supervisor.spin_once(0.1)
+            status = supervisor.status
+            world_exit = procs.children["world"].poll()
+            if world_exit is not None:
+                if status.get("phase") != "finished":
+                    progress.say(f"the world stopped ({describe_exit(world_exit)}); see "
+                                 f"{procs.children['world'].log}")
+                    code = 1
+                break
+            phase = status.get("phase", "discovery")
+            now = time.monotonic()
+            if int(status.get("discovered", 0)) != discovered_count:
+                discovered_count, progress_at = int(status.get("discovered", 0)), now
+            stuck = []
+            if phase == "discovery" and now - progress_at > stall_limit:
+                stuck = [m for m in status.get("missing", "").split() if m]
+                progress_at = now
+            elif phase == "running":
+                stuck = [m for m in status.get("unresponsive", "").split() if m
+                         and now - procs.children[m].started > stall_limit]
+            for name in stuck:
+                child = procs.children[name]
+                if child.restarts >= 3 and child.poll() is None:
+                    continue
+                progress.say(f"{name}: {'not discovered' if phase == 'discovery' else 'no answer'}"
+                             f" after {now - child.started:.0f} s ({describe_exit(child.poll())})"
+                             f"; restarting it")
+                procs.stop([name], grace=2.0)
+                procs.start_robot(name, robot_argv(name, robot_names.index(name)), client_env,
+                                  options.robot_niceness)
+                restarts += 1
+            if phase != "discovery" and discovery_seconds is None:
+                discovery_seconds = time.monotonic() - launched
+                progress.say(f"all {len(robot_names)} robots discovered "
+                             f"{discovery_seconds:.1f} s after launch")
+            progress.show(status_line(status, len(robot_names)))
+            if phase == "finished":
+                final_status = dict(status)
+                break
+            if time.monotonic() - started > options.max_wall_time:
+                progress.say(f"wall-time limit {options.max_wall_time:.0f} s reached")
+                break
+        if stop.event.is_set():
+            progress.say(f"{stop.signal_name}: stopping the swarm")
+    finally:
+        # The world first, so that it closes its bag while the robots still answer; the
+        # discovery server last, so that nobody's DDS teardown waits for a server that is gone.
+        exits = procs.stop(["world"], grace=10.0)
+        robots = [n for n in procs.children if n not in ("world", "discovery")]
+        exits.update(procs.stop(robots, grace=10.0))
+        if supervisor is not None:
+            _close_within(supervisor, 10.0, progress)
+        exits.update(procs.stop(["discovery"], grace=5.0))
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+    wall = time.monotonic() - started
+    unclean = {n: describe_exit(c) for n, c in exits.items() if c not in (0, None)}
+    extra = {"scenario": scenario.name, "scenario_file": str(scenario_path), "robots":
+             scenario.robots, "seed": scenario.seed, "law": options.law,
+             "filtered": options.filtered, "range_noise": scenario.sensing.range_noise,
+             "lockstep": options.lockstep, "domain_id": domain, "wall_time": round(wall, 1),
+             "discovery_seconds": round(discovery_seconds, 1) if discovery_seconds else None,
+             "restarts": restarts, "finish_reason": final_status.get("finish_reason",
+                                                                      "interrupted"),
+             "unclean_exits": unclean}
+    if not (run_dir / "bag" / "metadata.yaml").exists():
+        progress.say("no bag was recorded; nothing to summarise")
+        return code or 1
+    try:
+        summary = analysis.summarize(run_dir, scenario, extra)
+    except ValueError as error:
+        progress.say(f"could not summarise the run: {error}")
+        return code or 1
+    m = summary["metrics"]
+    steps_per_second = summary.get("world", {}).get("steps_per_second", "?")
+    progress.say(
+        f"finished: {summary['finish_reason']} at t = {m['time']:.1f} s ({m['steps']} steps), "
+        f"wall {wall:.0f} s, {steps_per_second} steps/s\n"
+        f"  within d_u±5%: {m['within5']:.1%}   ±1%: {m['within1']:.1%}   "
+        f"nearest {m['nn_mean']:.3f}±{m['nn_std']:.3f} d_u   coordination "
+        f"{m['coordination_mean']:.2f}   holes {m['holes']}   components {m['components']}\n"
+        f"  smallest distance over the run {m['min_distance_run']:.2f} d_u, contacts "
+        f"{m.get('contacts', 0)}, outside free space {m['outside_free_space']}\n"
+        f"  {run_dir / 'summary.json'}\n  {run_dir / 'final.png'}\n  {run_dir / 'bag'}")
+    if unclean:
+        progress.say(f"  processes that needed more than SIGINT: {json.dumps(unclean)}")
+    return code
+
+
+def options_from_args(args) -> RunOptions:
+    fields = {f.name for f in dataclasses.fields(RunOptions)}
+    return RunOptions(**{k: v for k, v in vars(args).items() if k in fields and v is not None})

@@ -1,0 +1,66 @@
+"""The orchestrator's own ROS node: it watches the world's status and events, and sends requests.
+
+It lives in the orchestrator process (one more DDS client), subscribes to ``/diagnostics`` and
+``/swarm/events`` and publishes kill/spawn requests. It never touches a robot's topics.
+"""
+
+from __future__ import annotations
+
+import os
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String, UInt32
+
+from swarm_msgs_py import messages, names, qos
+
+
+class Supervisor:
+    """A private rclpy context with one node; the caller drives it with :meth:`spin_once`."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        # The DDS environment is read when the context starts: set it for this process first.
+        os.environ.update(env)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(names.SUPERVISOR_NODE, context=self.context,
+                         start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.status: dict[str, str] = {}
+        self.events: list[messages.SwarmEvent] = []
+        self.node.create_subscription(DiagnosticArray, names.STATUS_TOPIC, self._on_status,
+                                      qos.STATUS_QOS)
+        self.node.create_subscription(DiagnosticArray, names.EVENTS_TOPIC, self._on_events,
+                                      qos.EVENTS_QOS)
+        self.kill_pub = self.node.create_publisher(String, names.KILL_TOPIC, qos.REQUEST_QOS)
+        self.spawn_pub = self.node.create_publisher(UInt32, names.SPAWN_TOPIC, qos.REQUEST_QOS)
+
+    def _on_status(self, array: DiagnosticArray) -> None:
+        status = messages.parse_status(array)
+        if status is not None:
+            self.status = status
+
+    def _on_events(self, array: DiagnosticArray) -> None:
+        self.events.extend(messages.parse_events(array))
+
+    def spin_once(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def take_events(self) -> list[messages.SwarmEvent]:
+        events, self.events = self.events, []
+        return events
+
+    def request_kill(self, robots: list[str]) -> None:
+        self.kill_pub.publish(String(data=" ".join(robots)))
+
+    def request_spawn(self, count: int) -> None:
+        self.spawn_pub.publish(UInt32(data=count))
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,151 @@
+"""One robot: a thin ROS adapter around :class:`swarm_robot.core.robot.RobotCore`.
+
+It subscribes to nothing but its own ``detections`` and ``border`` (and ``/clock``, as every
+node on sim time), runs the core when both readings of a step are in, and publishes
+``cmd_vel`` (geometry_msgs/Twist) then ``neighbours`` (the two neighbours it chose, body frame,
+stamped with the step: the world's lockstep waits for it).
+
+Run as ``python -m swarm_robot.robot_node --ros-args -r __ns:=/robot_3 --params-file ...``
+(what ``scripts/swarm run`` does, from a fork server) or ``ros2 run swarm_robot robot``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray, Twist
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from swarm_msgs_py import convert, names, qos, validate
+from swarm_msgs_py.errors import MessageError
+from swarm_robot.core.robot import LAWS, RobotCore, RobotParams
+
+_DESCRIPTIONS = {
+    "spacing": "desired lattice spacing d_u, m",
+    "sensing_radius": "sensing boundary SB, m",
+    "range_noise": "range sigma of the sensor, fraction of the range",
+    "bearing_noise": "bearing sigma of the sensor, rad",
+    "max_speed": "|u| limit, m/s",
+    "max_turn_rate": "|omega| limit, rad/s",
+    "law": f"interaction law: one of {', '.join(LAWS)}",
+    "filtered": "Kalman-filter the detections (false: use each step's raw readings)",
+    "adaptive_filter": "adapt the filter's process noise to the innovations",
+    "gain": "speed gain toward the target, 1/s",
+    "turn_gain": "turn-rate gain on the heading error, 1/s",
+    "dead_band": "targets nearer than this (in d_u) count as reached",
+    "safety_distance": "never move toward a neighbour nearer than this (in d_u)",
+    "seed": "seed of the robot's own random choices",
+}
+
+# Readings of this many steps may wait for their partner before they are dropped.
+_PENDING_STEPS = 8
+
+
+def declare_robot_parameters(node: Node) -> RobotParams:
+    """Declare every RobotParams field as a ROS parameter and read them back, validated."""
+    values = {}
+    for field in dataclasses.fields(RobotParams):
+        if not field.init:
+            continue
+        descriptor = ParameterDescriptor(description=_DESCRIPTIONS.get(field.name, ""))
+        node.declare_parameter(field.name, field.default, descriptor)
+        values[field.name] = node.get_parameter(field.name).value
+    return RobotParams(**values)
+
+
+class RobotNode(Node):
+    """Readings in, command and chosen neighbours out, one step at a time."""
+
+    def __init__(self) -> None:
+        super().__init__(names.ROBOT_NODE,
+                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.robot = names.robot_from_namespace(self.get_namespace())
+        self.frame = names.base_link_frame(self.robot)
+        self.params = declare_robot_parameters(self)
+        self.core = RobotCore(self.params)
+        self._borders: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._detections: dict[int, np.ndarray] = {}
+        self._last_stamp = -1
+        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
+        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
+        self.create_subscription(PoseArray, names.BORDER, self.on_border, qos.LOCKSTEP_QOS,
+                                 raw=True)
+        self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
+                                 qos.LOCKSTEP_QOS, raw=True)
+        self.get_logger().info(f"{self.robot} up: law {self.params.law}, "
+                               f"{'filtered' if self.params.filtered else 'raw'} readings")
+
+    def _decode(self, data: bytes, topic: str):
+        reading = convert.decode_pose_array(data, f"{self.get_namespace()}/{topic}")
+        validate.require_frame(reading, self.frame, f"{self.get_namespace()}/{topic}")
+        validate.require_within(reading.xy, self.params.sensing_radius,
+                                f"{self.get_namespace()}/{topic}")
+        return reading
+
+    def on_border(self, data: bytes) -> None:
+        try:
+            reading = self._decode(data, names.BORDER)
+        except MessageError as error:
+            self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            return
+        self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
+        self._try_step(reading.stamp_ns)
+
+    def on_detections(self, data: bytes) -> None:
+        try:
+            reading = self._decode(data, names.DETECTIONS)
+        except MessageError as error:
+            self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            return
+        self._detections[reading.stamp_ns] = reading.xy.copy()
+        self._try_step(reading.stamp_ns)
+
+    def _try_step(self, stamp_ns: int) -> None:
+        if stamp_ns not in self._borders or stamp_ns not in self._detections:
+            self._prune()
+            return
+        feet, tangents = self._borders.pop(stamp_ns)
+        detections = self._detections.pop(stamp_ns)
+        if stamp_ns <= self._last_stamp:
+            return  # a repeat or an old step: its answer is long gone
+        self._last_stamp = stamp_ns
+        result = self.core.step(stamp_ns, detections, feet, tangents)
+        self.cmd_pub.publish(convert.encode_twist(result.u, result.omega))
+        chosen = [p for p in (result.s1, result.s2) if p is not None]
+        self.report_pub.publish(convert.encode_pose_array(
+            stamp_ns, self.frame, np.array(chosen).reshape(-1, 2)))
+        self._prune()
+
+    def _prune(self) -> None:
+        for pending in (self._borders, self._detections):
+            for stale in sorted(pending)[:-_PENDING_STEPS]:
+                del pending[stale]
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = RobotNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as error:
+        print(f"robot: {error}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

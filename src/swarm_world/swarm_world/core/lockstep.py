@@ -1,0 +1,111 @@
+"""The lockstep barrier: when may the world take its next step?
+
+In lockstep the world advances once every live robot has answered the current step (a command
+on ``cmd_vel`` and a report on ``neighbours`` stamped with the step's time), or once a deadline
+passes. A robot that missed a deadline becomes *suspect*: the world stops waiting for it (so a
+dead robot costs one deadline, not one per step) but keeps sending it readings and taking its
+answers; an answer to a current step clears the suspicion. A robot silent for ``failure_timeout``
+seconds is reported failed. Times are wall-clock seconds from a monotonic clock; step stamps are
+integer nanoseconds of sim time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class _Answer:
+    command: bool = False
+    report: bool = False
+
+
+@dataclass
+class StepBarrier:
+    """Tracks who answered the open step.
+
+    Attributes:
+        deadline: wall seconds to wait for all answers to one step.
+        failure_timeout: wall seconds of silence after which a suspect robot has failed.
+    """
+
+    deadline: float = 2.0
+    failure_timeout: float = 5.0
+    stamp_ns: int = -1
+    opened_at: float = 0.0
+    _answers: dict[str, _Answer] = field(default_factory=dict)
+    _suspects: dict[str, float] = field(default_factory=dict)  # robot -> when it went silent
+    _heard: dict[str, float] = field(default_factory=dict)  # robot -> last answer time
+
+    def __post_init__(self) -> None:
+        if self.deadline <= 0 or self.failure_timeout <= 0:
+            raise ValueError("deadline and failure_timeout must be > 0 s")
+        self._step_deadline = self.deadline
+
+    def open(self, stamp_ns: int, robots: list[str], now: float,
+             deadline: float | None = None) -> None:
+        """Start waiting for ``robots`` to answer the step stamped ``stamp_ns``.
+
+        ``deadline`` overrides the usual one for this step (the first step waits longer: a
+        robot's side of the connection may still be settling when the world's side is ready).
+        """
+        self.stamp_ns = stamp_ns
+        self.opened_at = now
+        self._step_deadline = self.deadline if deadline is None else deadline
+        self._answers = {robot: _Answer() for robot in robots}
+        for robot in robots:
+            self._heard.setdefault(robot, now)
+
+    def forget(self, robot: str) -> None:
+        """Stop tracking a robot (it failed or was removed)."""
+        self._answers.pop(robot, None)
+        self._suspects.pop(robot, None)
+        self._heard.pop(robot, None)
+
+    def command(self, robot: str, now: float) -> None:
+        """A command arrived from ``robot`` (it answers the open step if none did yet)."""
+        answer = self._answers.get(robot)
+        if answer is not None:
+            answer.command = True
+        self._heard[robot] = now
+
+    def report(self, robot: str, stamp_ns: int, now: float) -> bool:
+        """A neighbours report arrived; True if it answers the open step."""
+        self._heard[robot] = now
+        answer = self._answers.get(robot)
+        if answer is None or stamp_ns != self.stamp_ns:
+            return False
+        answer.report = True
+        self._suspects.pop(robot, None)
+        return True
+
+    def answered(self, robot: str) -> bool:
+        answer = self._answers.get(robot)
+        return answer is not None and answer.command and answer.report
+
+    def waiting_for(self) -> list[str]:
+        """Robots the barrier still waits for (suspects are not waited for)."""
+        return sorted(r for r, a in self._answers.items()
+                      if not (a.command and a.report) and r not in self._suspects)
+
+    def complete(self) -> bool:
+        return not self.waiting_for()
+
+    def expired(self, now: float) -> bool:
+        return now - self.opened_at >= self._step_deadline
+
+    def mark_late(self, now: float) -> list[str]:
+        """At the deadline: the robots that did not answer become suspects; returns them."""
+        late = self.waiting_for()
+        for robot in late:
+            self._suspects[robot] = self._heard.get(robot, now)
+        return late
+
+    def failed(self, now: float) -> list[str]:
+        """Suspects silent for longer than ``failure_timeout``."""
+        return sorted(r for r in self._suspects
+                      if now - self._heard.get(r, now) >= self.failure_timeout)
+
+    @property
+    def suspects(self) -> list[str]:
+        return sorted(self._suspects)

@@ -1,0 +1,143 @@
+"""The simulated world, ROS-free: bodies, commands, sensing, stepping, failures and spawns.
+
+The world node is a thin adapter around :class:`World`; the headless runner drives the same
+class. Everything is in the ``world`` frame (metres, radians); time is integer nanoseconds of
+sim time, ``step * dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_msgs_py.convert import seconds_to_ns
+from swarm_msgs_py.names import robot_index, robot_name
+from swarm_world.core import metrics
+from swarm_world.core.geometry import FreeSpace
+from swarm_world.core.kinematics import clamp_commands, step_bodies
+from swarm_world.core.placement import spread
+from swarm_world.core.scenario import Scenario
+from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
+
+
+@dataclass(frozen=True)
+class Reading:
+    """What one robot senses in one step, in its body frame (metres, radians)."""
+
+    detections: np.ndarray  # (k, 2) other robots, shuffled
+    border_feet: np.ndarray  # (m, 2) nearest point of each ring within SB
+    border_tangents: np.ndarray  # (m,) border direction there, free space on the left
+
+
+class World:
+    """Bodies of the live robots (and, optionally, of dead ones kept as obstacles)."""
+
+    def __init__(self, scenario: Scenario, poses: np.ndarray | None = None) -> None:
+        self.scenario = scenario
+        self.rng = np.random.default_rng(scenario.seed)
+        self.free_space = FreeSpace(scenario.free_space)
+        self.noise = NoiseModel(scenario.sensing.range_noise, scenario.sensing.bearing_noise)
+        if poses is None:
+            poses = spread(scenario.robots, scenario.initial_region(), self.free_space,
+                           scenario.min_separation, scenario.body.radius, self.rng)
+        self._poses = {robot_name(i): p for i, p in enumerate(np.asarray(poses, dtype=float))}
+        self._commands = {name: np.zeros(2) for name in self._poses}
+        self._static: dict[str, np.ndarray] = {}
+        self._next_index = len(self._poses)
+        self.step = 0
+        self.contacts = 0
+        self.wall_blocks = 0
+        self.min_distance = float("inf")
+
+    @property
+    def stamp_ns(self) -> int:
+        """Sim time of the current step, nanoseconds."""
+        return self.step * seconds_to_ns(self.scenario.dt)
+
+    @property
+    def time(self) -> float:
+        """Sim time of the current step, seconds."""
+        return self.step * self.scenario.dt
+
+    @property
+    def names(self) -> list[str]:
+        """Live robots, by index: the order of the ground truth."""
+        return sorted(self._poses, key=robot_index)
+
+    def poses(self) -> np.ndarray:
+        """(n, 3) poses of the live robots, in :attr:`names` order."""
+        names = self.names
+        return np.array([self._poses[n] for n in names]).reshape(len(names), 3)
+
+    def pose(self, name: str) -> np.ndarray:
+        return self._poses[name].copy()
+
+    def static_xy(self) -> np.ndarray:
+        """(m, 2) bodies of failed robots kept as obstacles."""
+        return np.array(list(self._static.values())).reshape(-1, 2)
+
+    def set_command(self, name: str, u: float, omega: float) -> None:
+        """The command (m/s, rad/s) a robot follows from now on; unknown names are ignored."""
+        if name in self._commands:
+            self._commands[name] = np.array([u, omega], dtype=float)
+
+    def stop(self, name: str) -> None:
+        self.set_command(name, 0.0, 0.0)
+
+    def sense(self) -> dict[str, Reading]:
+        """Every live robot's readings for the current step (draws from the world's generator)."""
+        names = self.names
+        poses = self.poses()
+        radius = self.scenario.sensing.radius
+        detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy())
+        borders = sense_border(poses, self.free_space, radius, self.noise, self.rng)
+        return {name: Reading(detections[i], *borders[i]) for i, name in enumerate(names)}
+
+    def advance(self) -> None:
+        """Integrate one step of the current commands; walls and contacts refuse moves."""
+        names = self.names
+        body = self.scenario.body
+        commands = clamp_commands(np.array([self._commands[n] for n in names]).reshape(-1, 2),
+                                  body.max_speed, body.max_turn_rate)
+        outcome = step_bodies(self.poses(), commands, self.scenario.dt, self.free_space,
+                              body.radius, self.static_xy())
+        for name, pose in zip(names, outcome.poses):
+            self._poses[name] = pose
+        self.contacts += len(outcome.contact_pairs)
+        self.wall_blocks += int(outcome.wall_blocked.sum())
+        everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
+        self.min_distance = min(self.min_distance, metrics.min_pairwise_distance(everyone))
+        self.step += 1
+
+    def remove(self, name: str, keep_body: bool = False) -> np.ndarray:
+        """Take a robot out (it failed); optionally leave its body as a static obstacle."""
+        pose = self._poses.pop(name)
+        self._commands.pop(name, None)
+        if keep_body:
+            self._static[name] = pose[:2].copy()
+        return pose
+
+    def spawn(self, count: int) -> list[str]:
+        """Add ``count`` robots at the scenario's entry region, with new names."""
+        existing = np.vstack((self.poses()[:, :2], self.static_xy()))
+        poses = spread(count, self.scenario.entry, self.free_space,
+                       self.scenario.min_separation, self.scenario.body.radius, self.rng,
+                       existing_xy=existing)
+        names = []
+        for pose in poses:
+            name = robot_name(self._next_index)
+            self._next_index += 1
+            self._poses[name] = pose
+            self._commands[name] = np.zeros(2)
+            names.append(name)
+        return names
+
+    def metrics(self) -> dict:
+        """The ground-truth metrics of the current configuration (see ``core.metrics``)."""
+        scenario = self.scenario
+        values = metrics.compute_metrics(self.poses()[:, :2], scenario.spacing,
+                                         scenario.sensing.radius, scenario.free_space,
+                                         scenario.body.radius)
+        values["contacts"] = self.contacts
+        return values

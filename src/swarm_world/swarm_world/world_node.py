@@ -1,0 +1,582 @@
+"""The world node: a thin ROS adapter around :class:`swarm_world.core.world.World`.
+
+Each step it publishes ``/clock``, then every live robot's ``border`` and ``detections`` (body
+frame, noisy, anonymous), the ground truth and, now and then, markers and metrics. In lockstep
+(the default) it waits for every robot's ``cmd_vel`` and ``neighbours`` report before it
+integrates the step; a deadline bounds the wait. Everything it publishes or receives per step is
+recorded, as published, into a rosbag2-style MCAP bag.
+
+Run it as ``python -m swarm_world.world_node --ros-args -p scenario_file:=...`` (what
+``scripts/swarm run`` does) or ``ros2 run swarm_world world`` in a colcon workspace. The DDS
+environment must come from ``swarm_msgs_py.dds``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, Twist
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String, UInt32
+from visualization_msgs.msg import MarkerArray
+
+from swarm_msgs_py import convert, messages, names, qos
+from swarm_msgs_py.errors import MessageError
+from swarm_world.bag import BagWriter, QoSDescription
+from swarm_world.core.lockstep import StepBarrier
+from swarm_world.core.scenario import ScenarioError, load_scenario
+from swarm_world.core.world import World
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    """The world node's parameters, validated (seconds are wall time unless they say sim)."""
+
+    scenario_file: str
+    robots: int
+    seed: int
+    max_time: float
+    lockstep: bool
+    step_deadline: float
+    join_deadline: float
+    failure_timeout: float
+    realtime_factor: float
+    bag_path: str
+    record_detections: bool
+    status_period: float
+    markers_every: int
+    metrics_every: int
+    stop_when_converged: bool
+    converged_share: float
+    settle_time: float
+    keep_failed_bodies: bool
+
+    def __post_init__(self) -> None:
+        if not self.scenario_file:
+            raise ValueError("parameter scenario_file is required (a scenario YAML path)")
+        if self.step_deadline <= 0 or self.failure_timeout <= 0:
+            raise ValueError("step_deadline and failure_timeout must be > 0 s")
+        if self.realtime_factor <= 0:
+            raise ValueError(f"realtime_factor must be > 0, got {self.realtime_factor}")
+        if not 0 < self.converged_share <= 1:
+            raise ValueError(f"converged_share must be in (0, 1], got {self.converged_share}")
+        if self.markers_every < 1 or self.metrics_every < 1:
+            raise ValueError("markers_every and metrics_every must be >= 1 step")
+
+
+_PARAMETERS = (
+    ("scenario_file", "", "scenario YAML file (ros2_ws/scenarios/*.yaml)", None),
+    ("robots", 0, "robots at start; 0 takes the scenario's count", (0, 10_000)),
+    ("seed", -1, "seed of placement and sensor noise; -1 takes the scenario's", (-1, 2**31 - 1)),
+    ("max_time", 0.0, "stop at this sim time, s; 0 takes the scenario's", (0.0, 1e6)),
+    ("lockstep", True, "wait for every robot's answer before each step", None),
+    ("step_deadline", 2.0, "longest wait for all answers to a step, wall s", (0.01, 600.0)),
+    ("join_deadline", 30.0, "wait this long (wall s) for a robot's first answer",
+     (0.1, 3600.0)),
+    ("failure_timeout", 5.0, "a robot silent this long (wall s) after a deadline has failed",
+     (0.1, 3600.0)),
+    ("realtime_factor", 1.0, "free-running mode: sim seconds per wall second", (0.01, 100.0)),
+    ("bag_path", "", "record into this (new) bag folder; empty: no recording", None),
+    ("record_detections", True, "record every robot's detections, border and reports", None),
+    ("status_period", 0.5, "period of /diagnostics, wall s", (0.05, 60.0)),
+    ("markers_every", 10, "publish /swarm/markers every this many steps", (1, 100_000)),
+    ("metrics_every", 10, "compute metrics every this many steps", (1, 100_000)),
+    ("stop_when_converged", True, "finish once converged (see converged_share, settle_time)",
+     None),
+    ("converged_share", 0.95, "share of robots within d_u +-5% that counts as converged",
+     (0.01, 1.0)),
+    ("settle_time", 10.0, "converged must hold, and robots be still, this long, sim s",
+     (0.0, 1e5)),
+    ("keep_failed_bodies", False, "failed robots stay as static obstacles others detect", None),
+)
+
+
+def _descriptor(description: str, bounds: tuple | None, default: object) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=description)
+    if bounds is not None and isinstance(default, bool) is False:
+        if isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=bounds[0], to_value=bounds[1])]
+        elif isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=bounds[0],
+                                                                  to_value=bounds[1])]
+    return descriptor
+
+
+def _qos_description(profile) -> QoSDescription:
+    return QoSDescription(
+        reliability="reliable" if profile.reliability.name == "RELIABLE" else "best_effort",
+        durability="transient_local" if profile.durability.name == "TRANSIENT_LOCAL"
+        else "volatile",
+        depth=profile.depth)
+
+
+class _RobotLink:
+    """The world's publishers and subscriptions for one robot."""
+
+    def __init__(self, node: WorldNode, name: str) -> None:
+        self.name = name
+        self.frame = names.base_link_frame(name)
+        self.topics = {t: names.robot_topic(name, t) for t in names.ROBOT_TOPICS}
+        self.detections = node.create_publisher(PoseArray, self.topics[names.DETECTIONS],
+                                                qos.LOCKSTEP_QOS)
+        self.border = node.create_publisher(PoseArray, self.topics[names.BORDER],
+                                            qos.LOCKSTEP_QOS)
+        # Commands first: within one wake-up the executor serves subscriptions in creation
+        # order, and a robot publishes its command before its report.
+        self.cmd_vel = node.create_subscription(
+            Twist, self.topics[names.CMD_VEL], lambda data: node.on_command(self, data),
+            qos.LOCKSTEP_QOS, raw=True)
+        self.neighbours = node.create_subscription(
+            PoseArray, self.topics[names.NEIGHBOURS], lambda data: node.on_report(self, data),
+            qos.LOCKSTEP_QOS, raw=True)
+
+    def matched(self) -> bool:
+        """Discovered both ways: our readers and writers are matched with the robot's."""
+        return (self.detections.get_subscription_count() > 0
+                and self.border.get_subscription_count() > 0
+                and self.cmd_vel.get_publisher_count() > 0
+                and self.neighbours.get_publisher_count() > 0)
+
+    def destroy(self, node: Node) -> None:
+        for publisher in (self.detections, self.border):
+            node.destroy_publisher(publisher)
+        for subscription in (self.cmd_vel, self.neighbours):
+            node.destroy_subscription(subscription)
+
+
+class WorldNode(Node):
+    """Steps the world, publishes what robots sense, records everything."""
+
+    def __init__(self) -> None:
+        super().__init__(names.WORLD_NODE,
+                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.settings = self._read_parameters()
+        scenario = load_scenario(self.settings.scenario_file)
+        overrides = {}
+        if self.settings.robots:
+            overrides["robots"] = self.settings.robots
+        if self.settings.seed >= 0:
+            overrides["seed"] = self.settings.seed
+        if self.settings.max_time > 0:
+            overrides["max_time"] = self.settings.max_time
+        if overrides:
+            scenario = scenario.with_overrides(**overrides)
+        self.scenario = scenario
+        self.world = World(scenario)
+        self.barrier = StepBarrier(self.settings.step_deadline, self.settings.failure_timeout)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self.clock_pub = self.create_publisher(ClockMsg, names.CLOCK_TOPIC, qos.CLOCK_QOS)
+        self.truth_pub = self.create_publisher(PoseArray, names.GROUND_TRUTH_TOPIC,
+                                               qos.GROUND_TRUTH_QOS)
+        self.roster_pub = self.create_publisher(DiagnosticArray, names.ROSTER_TOPIC,
+                                                qos.LATCHED_QOS)
+        self.markers_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC,
+                                                 qos.LATCHED_QOS)
+        self.events_pub = self.create_publisher(DiagnosticArray, names.EVENTS_TOPIC,
+                                                qos.EVENTS_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, names.STATUS_TOPIC,
+                                                qos.STATUS_QOS)
+        self.create_subscription(String, names.KILL_TOPIC, self.on_kill_request,
+                                 qos.REQUEST_QOS)
+        self.create_subscription(UInt32, names.SPAWN_TOPIC, self.on_spawn_request,
+                                 qos.REQUEST_QOS)
+
+        self.links: dict[str, _RobotLink] = {n: _RobotLink(self, n) for n in self.world.names}
+        # Robots the barrier waits for: all at start, spawned ones once they are discovered.
+        self.joined: set[str] = set()
+        self.answered: set[str] = set()  # robots that answered at least one step
+        self.bag = self._open_bag()
+        self.phase = "discovery"
+        self.finish_reason = ""
+        self.started_wall = time.monotonic()
+        self.discovered_at: float | None = None
+        self.first_step_wall: float | None = None
+        self.last_metrics: dict = {}
+        self.converged_since: float | None = None
+        self.late_total = 0
+        self.roster: list[str] = []
+        self._last_truth_xy: np.ndarray | None = None
+        self._still_since: float | None = None
+        self._rate_window: list[tuple[float, int]] = []
+
+        self.create_timer(self.settings.status_period, self.publish_status, clock=self.steady)
+        self.create_timer(0.02, self.tick, clock=self.steady)
+        if not self.settings.lockstep:
+            period = scenario.dt / self.settings.realtime_factor
+            self.create_timer(period, self.free_running_step, clock=self.steady)
+        self.get_logger().info(
+            f"scenario {scenario.name}: {len(self.links)} robots, dt {scenario.dt} s, "
+            f"{'lockstep' if self.settings.lockstep else 'free-running'}, "
+            f"bag {self.settings.bag_path or 'off'}; waiting for the robots")
+
+    # -- parameters, bag ------------------------------------------------------------------
+
+    def _read_parameters(self) -> WorldSettings:
+        values = {}
+        for name, default, description, bounds in _PARAMETERS:
+            self.declare_parameter(name, default, _descriptor(description, bounds, default))
+            values[name] = self.get_parameter(name).value
+        return WorldSettings(**values)
+
+    def _open_bag(self) -> BagWriter | None:
+        if not self.settings.bag_path:
+            return None
+        bag = BagWriter(Path(self.settings.bag_path))
+        topics = [
+            (names.CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", qos.CLOCK_QOS),
+            (names.GROUND_TRUTH_TOPIC, "geometry_msgs/msg/PoseArray", qos.GROUND_TRUTH_QOS),
+            (names.ROSTER_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", qos.LATCHED_QOS),
+            (names.MARKERS_TOPIC, "visualization_msgs/msg/MarkerArray", qos.LATCHED_QOS),
+            (names.EVENTS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", qos.EVENTS_QOS),
+            (names.STATUS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", qos.STATUS_QOS),
+        ]
+        for topic, type_name, profile in topics:
+            bag.add_topic(topic, type_name, _qos_description(profile))
+        for name in self.links:
+            self._add_robot_topics(bag, name)
+        return bag
+
+    def _add_robot_topics(self, bag: BagWriter, name: str) -> None:
+        types = {names.DETECTIONS: "geometry_msgs/msg/PoseArray",
+                 names.BORDER: "geometry_msgs/msg/PoseArray",
+                 names.CMD_VEL: "geometry_msgs/msg/Twist",
+                 names.NEIGHBOURS: "geometry_msgs/msg/PoseArray"}
+        for topic, type_name in types.items():
+            if topic in (names.DETECTIONS, names.BORDER, names.NEIGHBOURS) and \
+                    not self.settings.record_detections:
+                continue
+            bag.add_topic(names.robot_topic(name, topic), type_name,
+                          _qos_description(qos.LOCKSTEP_QOS))
+
+    def record(self, topic: str, data: bytes, stamp_ns: int | None = None) -> None:
+        if self.bag is not None:
+            self.bag.write(topic, self.world.stamp_ns if stamp_ns is None else stamp_ns, data)
+
+    def close_bag(self) -> None:
+        if self.bag is not None:
+            self.bag.close()
+            self.get_logger().info(f"bag closed: {self.bag.folder} "
+                                   f"({self.bag.message_count} messages)")
+            self.bag = None
+
+    # -- the step --------------------------------------------------------------------------
+
+    def now_wall(self) -> float:
+        return time.monotonic()
+
+    def tick(self) -> None:
+        """Fast wall-clock timer: discovery, deadlines, failures."""
+        now = self.now_wall()
+        if self.phase == "discovery":
+            if all(link.matched() for link in self.links.values()):
+                self.joined = set(self.links)
+                self.discovered_at = now
+                self.phase = "running"
+                self.get_logger().info(f"all {len(self.links)} robots discovered after "
+                                       f"{now - self.started_wall:.1f} s; stepping")
+                self.begin_step()
+            return
+        if self.phase != "running":
+            return
+        for name, link in self.links.items():
+            if name not in self.joined and link.matched():
+                self.joined.add(name)
+                self.get_logger().info(f"{name} discovered; it joins the lockstep")
+        if not self.settings.lockstep:
+            return
+        if self.barrier.complete():
+            self.end_step()
+        elif self.barrier.expired(now):
+            late = self.barrier.mark_late(now)
+            self.late_total += len(late)
+            self.get_logger().warning(
+                f"step {self.world.step}: deadline {now - self.barrier.opened_at:.1f} s passed "
+                f"without {', '.join(late)}")
+            self.end_step()
+        for robot in self.barrier.failed(now):
+            if robot in self.answered:
+                self.fail_robot(robot, "silent")
+            # A robot that never answered has not failed: it never got going (its side of the
+            # connection never settled). It stays, stopped and unwaited-for, and is reported as
+            # unresponsive so that the orchestrator restarts its process.
+
+    def begin_step(self) -> None:
+        """Publish the current step's clock, readings and ground truth; open the barrier."""
+        world = self.world
+        stamp_ns = world.stamp_ns
+        clock = convert.encode_clock(stamp_ns)
+        self.clock_pub.publish(clock)
+        self.record(names.CLOCK_TOPIC, clock)
+        readings = world.sense()
+        for name, reading in readings.items():
+            link = self.links[name]
+            border = convert.encode_pose_array(stamp_ns, link.frame, reading.border_feet,
+                                               reading.border_tangents)
+            detections = convert.encode_pose_array(stamp_ns, link.frame, reading.detections)
+            link.border.publish(border)
+            link.detections.publish(detections)
+            if self.settings.record_detections:
+                self.record(link.topics[names.BORDER], border)
+                self.record(link.topics[names.DETECTIONS], detections)
+        self.publish_truth()
+        if world.step % self.settings.markers_every == 0:
+            self.publish_markers()
+        if world.step % self.settings.metrics_every == 0:
+            self.update_metrics()
+        waiting = [n for n in world.names if n in self.joined]
+        first = any(n not in self.answered for n in waiting)
+        self.barrier.open(stamp_ns, waiting, self.now_wall(),
+                          self.settings.join_deadline if first else None)
+        if self.first_step_wall is None:
+            self.first_step_wall = self.now_wall()
+
+    def end_step(self) -> None:
+        """Integrate the step with the commands received, then start the next one."""
+        for name in self.barrier.suspects:
+            self.world.stop(name)  # no fresh command: a late robot stands still
+        self.world.advance()
+        self._rate_window.append((self.now_wall(), self.world.step))
+        self._rate_window = self._rate_window[-50:]
+        if self.should_finish():
+            self.finish()
+            return
+        self.begin_step()
+
+    def free_running_step(self) -> None:
+        if self.phase != "running":
+            return
+        self.world.advance()
+        if self.should_finish():
+            self.finish()
+            return
+        self.begin_step()
+
+    def on_command(self, link: _RobotLink, data: bytes) -> None:
+        try:
+            u, omega = convert.decode_twist(data, link.topics[names.CMD_VEL])
+        except MessageError as error:
+            self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+            return
+        self.world.set_command(link.name, u, omega)
+        self.barrier.command(link.name, self.now_wall())
+        self.record(link.topics[names.CMD_VEL], data)
+
+    def on_report(self, link: _RobotLink, data: bytes) -> None:
+        try:
+            report = convert.decode_pose_array(data, link.topics[names.NEIGHBOURS])
+        except MessageError as error:
+            self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+            return
+        if self.settings.record_detections:
+            self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
+        answers = self.barrier.report(link.name, report.stamp_ns, self.now_wall())
+        if answers:
+            self.answered.add(link.name)
+        if answers and self.phase == "running" and self.barrier.complete():
+            # Nothing else to wait for: step now rather than at the next tick.
+            self.end_step()
+
+    # -- ground truth, markers, metrics, status ------------------------------------------
+
+    def publish_truth(self) -> None:
+        world = self.world
+        current = world.names
+        if current != self.roster:
+            self.roster = current
+            roster = messages.roster_message(world.stamp_ns, current)
+            self.roster_pub.publish(roster)
+            self.record(names.ROSTER_TOPIC, serialize_message(roster))
+        poses = world.poses()
+        truth = convert.encode_pose_array(world.stamp_ns, names.WORLD_FRAME, poses[:, :2],
+                                          poses[:, 2])
+        self.truth_pub.publish(truth)
+        self.record(names.GROUND_TRUTH_TOPIC, truth)
+
+    def publish_markers(self) -> None:
+        poses = self.world.poses()
+        markers = messages.swarm_markers(self.world.stamp_ns, self.world.names, poses[:, :2],
+                                         poses[:, 2], self.scenario.body.radius,
+                                         self.scenario.border_rings())
+        self.markers_pub.publish(markers)
+        self.record(names.MARKERS_TOPIC, serialize_message(markers))
+
+    def update_metrics(self) -> None:
+        values = self.world.metrics()
+        self.last_metrics = values
+        now = self.world.time
+        converged = values["within5"] >= self.settings.converged_share
+        self.converged_since = (self.converged_since if converged and
+                                self.converged_since is not None else
+                                (now if converged else None))
+        xy = self.world.poses()[:, :2]
+        if self._last_truth_xy is not None and self._last_truth_xy.shape == xy.shape:
+            moved = float(np.max(np.hypot(*(xy - self._last_truth_xy).T))) if xy.size else 0.0
+            # Still: nobody moved more than 1% of d_u since the last check.
+            still = moved < 0.01 * self.scenario.spacing
+            self._still_since = (self._still_since if still and self._still_since is not None
+                                 else (now if still else None))
+        self._last_truth_xy = xy
+
+    def should_finish(self) -> bool:
+        world = self.world
+        if world.time >= self.scenario.max_time - 1e-9:
+            self.finish_reason = "max_time"
+            return True
+        if not world.names:
+            self.finish_reason = "no robots left"
+            return True
+        if self.settings.stop_when_converged and self.converged_since is not None:
+            settle = self.settings.settle_time
+            if (world.time - self.converged_since >= settle and self._still_since is not None
+                    and world.time - self._still_since >= settle):
+                self.finish_reason = "converged"
+                return True
+        return False
+
+    def finish(self) -> None:
+        self.update_metrics()
+        self.phase = "finished"
+        # The final state, as a last step that nobody answers.
+        clock = convert.encode_clock(self.world.stamp_ns)
+        self.clock_pub.publish(clock)
+        self.record(names.CLOCK_TOPIC, clock)
+        self.publish_truth()
+        self.publish_markers()
+        self.publish_status()
+        self.get_logger().info(
+            f"finished ({self.finish_reason}) at t = {self.world.time:.1f} s, step "
+            f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
+        self.close_bag()
+
+    def steps_per_second(self) -> float:
+        window = self._rate_window
+        if len(window) < 2 or window[-1][0] <= window[0][0]:
+            return 0.0
+        return (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
+
+    def publish_status(self) -> None:
+        now = self.now_wall()
+        values: dict[str, object] = {
+            "phase": self.phase,
+            "step": self.world.step,
+            "sim_time": round(self.world.time, 3),
+            "steps_per_second": round(self.steps_per_second(), 2),
+            "robots_alive": len(self.world.names),
+            "robots_joined": len(self.joined),
+            "discovered": sum(1 for link in self.links.values() if link.matched()),
+            "missing": [n for n, link in self.links.items() if not link.matched()],
+            "suspects": self.barrier.suspects,
+            "unresponsive": [r for r in self.barrier.suspects if r not in self.answered],
+            "late_answers": self.late_total,
+            "wall_time": round(now - self.started_wall, 2),
+            "discovery_time": round(self.discovered_at - self.started_wall, 2)
+            if self.discovered_at is not None else -1.0,
+            "finish_reason": self.finish_reason,
+        }
+        for key in ("within5", "within1", "coordination_mean", "holes", "components",
+                    "contacts", "nn_mean", "min_distance"):
+            if key in self.last_metrics and self.last_metrics[key] is not None:
+                values[key] = self.last_metrics[key]
+        status = messages.status_message(self.world.stamp_ns, values,
+                                         "ok" if not self.barrier.suspects else "warn",
+                                         self.finish_reason or self.phase)
+        self.status_pub.publish(status)
+        self.record(names.STATUS_TOPIC, serialize_message(status))
+
+    # -- failures, spawns ----------------------------------------------------------------
+
+    def emit(self, events: list[messages.SwarmEvent]) -> None:
+        if not events:
+            return
+        array = messages.events_message(events)
+        self.events_pub.publish(array)
+        self.record(names.EVENTS_TOPIC, serialize_message(array), events[0].stamp_ns)
+
+    def fail_robot(self, robot: str, reason: str) -> None:
+        if robot not in self.world.names:
+            return
+        keep = self.settings.keep_failed_bodies
+        pose = self.world.remove(robot, keep_body=keep)
+        self.barrier.forget(robot)
+        self.joined.discard(robot)
+        link = self.links.pop(robot, None)
+        if link is not None:
+            link.destroy(self)
+        self.get_logger().warning(f"{robot} failed ({reason}); its body is "
+                                  f"{'kept as an obstacle' if keep else 'removed'}")
+        self.emit([messages.SwarmEvent(self.world.stamp_ns, robot, "failed",
+                                       {"reason": reason, "x": f"{pose[0]:.3f}",
+                                        "y": f"{pose[1]:.3f}", "step": str(self.world.step),
+                                        "body": "kept" if keep else "removed"})])
+
+    def on_kill_request(self, message: String) -> None:
+        robots = [r for r in message.data.split() if r]
+        events = []
+        for robot in robots:
+            known = robot in self.world.names
+            events.append(messages.SwarmEvent(self.world.stamp_ns, robot,
+                                              "kill_requested" if known else "kill_rejected",
+                                              {"reason": "request" if known else
+                                               "no such live robot"}))
+        self.emit(events)
+
+    def on_spawn_request(self, message: UInt32) -> None:
+        count = int(message.data)
+        if count <= 0:
+            return
+        try:
+            new = self.world.spawn(count)
+        except ValueError as error:
+            self.get_logger().error(f"spawn of {count} robots refused: {error}")
+            self.emit([messages.SwarmEvent(self.world.stamp_ns, "", "spawn_rejected",
+                                           {"reason": str(error)})])
+            return
+        events = []
+        for name in new:
+            self.links[name] = _RobotLink(self, name)
+            if self.bag is not None:
+                self._add_robot_topics(self.bag, name)
+            pose = self.world.pose(name)
+            events.append(messages.SwarmEvent(self.world.stamp_ns, name, "spawned",
+                                              {"x": f"{pose[0]:.3f}", "y": f"{pose[1]:.3f}",
+                                               "theta": f"{pose[2]:.3f}",
+                                               "step": str(self.world.step)}))
+        self.emit(events)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = WorldNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ScenarioError, ValueError) as error:
+        # One readable line for a bad scenario or parameter; nothing to clean up yet.
+        print(f"world: {error}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.close_bag()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""The contract's CDR codecs against rclpy's own serialization."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Pose, PoseArray, Twist
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+
+from swarm_msgs_py import convert
+from swarm_msgs_py.errors import MessageError
+
+
+def _pose_array(stamp_ns: int, frame: str, xy: np.ndarray, yaw: np.ndarray | None) -> PoseArray:
+    message = PoseArray()
+    message.header.frame_id = frame
+    message.header.stamp.sec, message.header.stamp.nanosec = convert.ns_to_stamp(stamp_ns)
+    for index, (x, y) in enumerate(xy):
+        pose = Pose()
+        pose.position.x, pose.position.y = float(x), float(y)
+        angle = 0.0 if yaw is None else float(yaw[index])
+        pose.orientation.z, pose.orientation.w = math.sin(angle / 2), math.cos(angle / 2)
+        message.poses.append(pose)
+    return message
+
+
+@pytest.mark.parametrize("frame", ["", "w", "ab", "abc", "robot_12/base_link"])
+@pytest.mark.parametrize("count", [0, 1, 7])
+def test_pose_array_round_trips_through_rclpy(frame: str, count: int) -> None:
+    rng = np.random.default_rng(count)
+    xy = rng.uniform(-3, 3, (count, 2))
+    yaw = rng.uniform(-math.pi, math.pi, count)
+    ours = convert.encode_pose_array(12_345_678_901, frame, xy, yaw)
+    theirs = deserialize_message(ours, PoseArray)
+    assert theirs.header.frame_id == frame
+    assert (theirs.header.stamp.sec, theirs.header.stamp.nanosec) == (12, 345_678_901)
+    np.testing.assert_allclose(
+        np.array([(p.position.x, p.position.y) for p in theirs.poses]).reshape(-1, 2), xy)
+    decoded = convert.decode_pose_array(serialize_message(
+        _pose_array(12_345_678_901, frame, xy, yaw)))
+    assert decoded.frame_id == frame and decoded.stamp_ns == 12_345_678_901
+    np.testing.assert_allclose(decoded.xy, xy.reshape(-1, 2))
+    np.testing.assert_allclose(np.cos(decoded.yaw - yaw), 1.0)
+
+
+def test_anonymous_points_have_identity_orientation() -> None:
+    message = deserialize_message(convert.encode_pose_array(0, "f", np.array([[1.0, 2.0]])),
+                                  PoseArray)
+    q = message.poses[0].orientation
+    assert (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 1.0)
+
+
+def test_twist_and_clock_round_trip() -> None:
+    twist = deserialize_message(convert.encode_twist(0.3, -1.25), Twist)
+    assert (twist.linear.x, twist.angular.z) == (0.3, -1.25)
+    assert (twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y) == (0, 0, 0, 0)
+    message = Twist()
+    message.linear.x, message.angular.z = -0.5, 2.0
+    assert convert.decode_twist(serialize_message(message)) == (-0.5, 2.0)
+    clock = deserialize_message(convert.encode_clock(3_000_000_007), Clock)
+    assert (clock.clock.sec, clock.clock.nanosec) == (3, 7)
+
+
+@pytest.mark.parametrize("data, problem", [
+    (b"\x00\x01", "too short"),
+    (b"\x01\x00\x00\x00" + bytes(40), "little-endian"),
+    (convert.encode_pose_array(0, "f", np.ones((3, 2)))[:-9], "claims 3 poses"),
+])
+def test_malformed_pose_arrays_fail_with_one_line(data: bytes, problem: str) -> None:
+    with pytest.raises(MessageError, match=problem) as error:
+        convert.decode_pose_array(data, "/robot_0/detections")
+    assert "\n" not in str(error.value) and "/robot_0/detections" in str(error.value)
+
+
+def test_non_finite_values_are_rejected() -> None:
+    with pytest.raises(MessageError, match="non-finite"):
+        convert.decode_pose_array(convert.encode_pose_array(0, "f", np.array([[np.nan, 0.0]])))
+    with pytest.raises(MessageError, match="non-finite"):
+        convert.decode_twist(convert.encode_twist(float("inf"), 0.0))
+
+
+def test_stamps() -> None:
+    assert convert.seconds_to_ns(0.1) * 3 == convert.seconds_to_ns(0.3)
+    assert convert.stamp_to_ns(*convert.ns_to_stamp(987_654_321_123)) == 987_654_321_123
+    with pytest.raises(ValueError):
+        convert.ns_to_stamp(-1)

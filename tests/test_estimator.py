@@ -1,0 +1,92 @@
+"""The neighbour filter: it beats raw readings, follows ego-motion, sharpens when still."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarm_msgs_py.motion import arc_displacement
+from swarm_robot.core.estimator import (
+    BorderTracker,
+    EgoMotion,
+    EstimatorParams,
+    NeighbourTracker,
+)
+from swarm_world.core.sensing import NoiseModel, sense_robots
+
+PARAMS = EstimatorParams(range_noise=0.10, bearing_noise=0.02, sensing_radius=2.5)
+
+
+def _errors(params: EstimatorParams, steps: int, seed: int) -> np.ndarray:
+    """Distance error of the estimate of one static neighbour at (1, 0), per step."""
+    rng = np.random.default_rng(seed)
+    tracker = NeighbourTracker(params)
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    errors = []
+    for _ in range(steps):
+        reading = sense_robots(poses, 2.5, NoiseModel(0.10, 0.02), rng)[0]
+        estimate = tracker.step(reading, EgoMotion())
+        errors.append(np.hypot(*(estimate.positions[0] - (1.0, 0.0))))
+    return np.array(errors)
+
+
+def test_the_filter_beats_raw_readings_on_a_static_neighbour() -> None:
+    raw = np.concatenate([_errors(EstimatorParams(filtered=False), 300, s) for s in range(3)])
+    filtered = np.concatenate([_errors(PARAMS, 300, s)[100:] for s in range(3)])
+    assert np.sqrt(np.mean(filtered ** 2)) < 0.3 * np.sqrt(np.mean(raw ** 2))
+
+
+def test_the_estimate_keeps_improving_while_the_neighbour_is_still() -> None:
+    errors = np.mean([_errors(PARAMS, 600, s) for s in range(4)], axis=0)
+    assert errors[300:].mean() < 0.7 * errors[5:25].mean()
+    fixed = np.mean([_errors(EstimatorParams(adaptive=False), 600, s) for s in range(4)],
+                    axis=0)
+    assert errors[400:].mean() < 0.5 * fixed[400:].mean()
+
+
+def test_ego_motion_keeps_a_static_neighbour_in_place() -> None:
+    rng = np.random.default_rng(5)
+    tracker = NeighbourTracker(PARAMS)
+    robot = np.array([0.0, 0.0, 0.0])
+    neighbour = np.array([1.5, 0.5, 0.0])
+    ego = EgoMotion()
+    for step in range(200):
+        reading = sense_robots(np.vstack((robot, neighbour)), 2.5, NoiseModel(0.10, 0.02),
+                               rng)[0]
+        estimate = tracker.step(reading, ego)
+        cos, sin = np.cos(robot[2]), np.sin(robot[2])
+        truth = np.array([[cos, sin], [-sin, cos]]) @ (neighbour[:2] - robot[:2])
+        if step > 50:
+            assert np.hypot(*(estimate.positions[0] - truth)) < 0.12
+        # Drive about while looking at the neighbour; the world would move the robot so.
+        u, omega = 0.3 * np.sin(step / 20), 0.8 * np.cos(step / 15)
+        dx, dy, dtheta = (float(v) for v in arc_displacement(u, omega, 0.1))
+        ego = EgoMotion(dx, dy, dtheta)
+        robot = robot + np.array([cos * dx - sin * dy, sin * dx + cos * dy, dtheta])
+    assert len(tracker) == 1
+
+
+def test_anonymous_shuffled_readings_keep_their_tracks() -> None:
+    rng = np.random.default_rng(6)
+    tracker = NeighbourTracker(PARAMS)
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-0.5, 0.9, 0.0], [-0.5, -0.9, 0.0],
+                      [1.5, 0.8, 0.0]])
+    for _ in range(100):
+        estimate = tracker.step(sense_robots(poses, 2.5, NoiseModel(0.10, 0.02), rng)[0],
+                                EgoMotion())
+    assert len(tracker) == 4
+    truth = poses[1:, :2]
+    for point in truth:
+        assert np.min(np.hypot(*(estimate.positions - point).T)) < 0.06
+    assert estimate.hits.min() > 90  # nobody was dropped and restarted
+
+
+def test_border_line_filter() -> None:
+    tracker = BorderTracker(PARAMS)
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        distance = 0.8 * (1 + 0.1 * rng.standard_normal())
+        estimate = tracker.step(np.array([[0.0, -distance]]),
+                                np.array([0.02 * rng.standard_normal()]), EgoMotion())
+    assert estimate.distances[0] == pytest.approx(0.8, abs=0.03)
+    np.testing.assert_allclose(estimate.feet[0], [0.0, -0.8], atol=0.04)

@@ -1,0 +1,59 @@
+"""Unicycle integration, limits, walls and contacts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapely.geometry import Point, Polygon, box
+from shapely.geometry.polygon import orient
+
+from swarm_world.core.geometry import FreeSpace
+from swarm_world.core.kinematics import clamp_commands, integrate, step_bodies
+
+ROOM = FreeSpace(orient(Polygon(box(-5, 0, 5, 5).exterior.coords,
+                                [Point(2, 2).buffer(0.5).exterior.coords]), 1.0))
+
+
+def test_straight_and_turning_motion() -> None:
+    poses = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, np.pi / 2]])
+    moved = integrate(poses, np.array([[0.5, 0.0], [0.5, 0.0]]), 1.0)
+    np.testing.assert_allclose(moved[:, :2], [[0.5, 1.0], [0.0, 1.5]], atol=1e-12)
+    # A full circle of radius u/omega comes back to the start.
+    pose = np.array([[1.0, 1.0, 0.3]])
+    for _ in range(100):
+        pose = integrate(pose, np.array([[0.2, 2 * np.pi / 10.0]]), 0.1)
+    np.testing.assert_allclose(pose, [[1.0, 1.0, 0.3]], atol=1e-9)
+
+
+def test_commands_are_clamped() -> None:
+    clamped = clamp_commands(np.array([[3.0, -9.0], [-3.0, 0.5]]), 0.5, 2.0)
+    np.testing.assert_allclose(clamped, [[0.5, -2.0], [-0.5, 0.5]])
+
+
+def test_no_robot_ever_crosses_a_wall_or_an_obstacle() -> None:
+    rng = np.random.default_rng(4)
+    poses = np.column_stack((rng.uniform(-4.5, 4.5, 40), rng.uniform(0.5, 4.5, 40),
+                             rng.uniform(-np.pi, np.pi, 40)))
+    poses = poses[ROOM.discs_fit(poses[:, :2], 0.1)]
+    # Keep them apart so that only walls can refuse moves.
+    keep = [0]
+    for i in range(1, len(poses)):
+        if np.min(np.hypot(*(poses[keep, :2] - poses[i, :2]).T)) > 0.5:
+            keep.append(i)
+    poses = poses[keep]
+    for _ in range(300):
+        commands = np.column_stack((np.full(len(poses), 0.5), rng.uniform(-0.3, 0.3, len(poses))))
+        outcome = step_bodies(poses, commands, 0.1, ROOM, 0.1)
+        poses = outcome.poses
+        assert ROOM.discs_fit(poses[:, :2], 0.1).all()
+    assert outcome.wall_blocked.any()  # they did drive into walls
+
+
+def test_contacts_are_refused_and_counted() -> None:
+    poses = np.array([[0.0, 2.0, 0.0], [0.6, 2.0, np.pi]])
+    outcome = step_bodies(poses, np.array([[0.5, 0.0], [0.5, 0.0]]), 0.5, ROOM, 0.1)
+    np.testing.assert_allclose(outcome.poses[:, :2], poses[:, :2])  # both stopped
+    assert outcome.contact_pairs.tolist() == [[0, 1]]
+    free = step_bodies(poses, np.array([[0.5, 0.0], [0.5, 0.0]]), 0.2, ROOM, 0.1)
+    assert free.contact_pairs.size == 0
+    assert free.poses[1, 0] - free.poses[0, 0] == pytest.approx(0.4)

@@ -1,0 +1,43 @@
+"""The lockstep barrier."""
+
+from __future__ import annotations
+
+from swarm_world.core.lockstep import StepBarrier
+
+
+def test_waits_for_command_and_report_of_every_robot() -> None:
+    barrier = StepBarrier(deadline=1.0, failure_timeout=3.0)
+    barrier.open(100, ["robot_0", "robot_1"], now=0.0)
+    barrier.command("robot_0", 0.1)
+    assert barrier.report("robot_0", 100, 0.1)
+    assert not barrier.complete() and barrier.waiting_for() == ["robot_1"]
+    assert not barrier.report("robot_1", 99, 0.2)  # a stale report answers nothing
+    barrier.command("robot_1", 0.2)
+    assert barrier.report("robot_1", 100, 0.2)
+    assert barrier.complete()
+
+
+def test_a_silent_robot_costs_one_deadline_then_fails() -> None:
+    barrier = StepBarrier(deadline=1.0, failure_timeout=3.0)
+    barrier.open(0, ["robot_0", "robot_1"], now=0.0)
+    barrier.command("robot_0", 0.1)
+    barrier.report("robot_0", 0, 0.1)
+    assert not barrier.expired(0.5) and barrier.expired(1.0)
+    assert barrier.mark_late(1.0) == ["robot_1"]
+    barrier.open(1, ["robot_0", "robot_1"], now=1.0)
+    barrier.command("robot_0", 1.1)
+    barrier.report("robot_0", 1, 1.1)
+    assert barrier.complete()  # the suspect is no longer waited for
+    assert barrier.failed(2.0) == [] and barrier.failed(3.5) == ["robot_1"]
+
+
+def test_a_late_robot_that_answers_again_is_waited_for_again() -> None:
+    barrier = StepBarrier(deadline=1.0, failure_timeout=3.0)
+    barrier.open(0, ["robot_0"], now=0.0)
+    barrier.mark_late(1.0)
+    barrier.open(1, ["robot_0"], now=1.0)
+    barrier.command("robot_0", 1.2)
+    assert barrier.report("robot_0", 1, 1.2)
+    assert barrier.suspects == []
+    barrier.open(2, ["robot_0"], now=1.3)
+    assert barrier.waiting_for() == ["robot_0"]
