@@ -60,3 +60,12 @@ def test_noise_changes_readings_but_not_the_truth() -> None:
     noisy = World(SCENARIO.with_overrides(sensing=Sensing(2.5, 0.1, 0.02)))
     exact = World(SCENARIO)
     np.testing.assert_array_equal(noisy.poses(), exact.poses())
+
+
+def test_spawned_robots_appear_next_to_the_swarm() -> None:
+    scenario = SCENARIO.with_overrides(entry=SCENARIO.free_space)
+    world = World(scenario)
+    for name in world.spawn(3):
+        others = np.array([world.pose(n)[:2] for n in world.names if n != name])
+        nearest = np.min(np.hypot(*(others - world.pose(name)[:2]).T))
+        assert 0.5 <= nearest <= 2.0 + 1e-9

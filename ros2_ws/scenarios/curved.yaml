@@ -15,7 +15,7 @@ placement:
   origin: [0.0, 0.0]
   density: 1.0
   min_separation: 0.5
-entry: {rect: [-2.0, 13.0, 2.0, 15.0]}
+entry: {rect: [-3.0, 0.0, 3.0, 25.0]}   # new robots: where this is 1.2-2 d_u from the swarm
 sensing: {radius: 2.5, range_noise: 0.10, bearing_noise: 0.02}
 robot: {radius: 0.1, max_speed: 0.5, max_turn_rate: 2.0}
 time: {dt: 0.1, max_time: 400.0}

@@ -12,7 +12,7 @@ placement:                      # an arbitrary, distinct, seeded spread against 
   origin: [0.0, 0.0]            # the spread fills the part of the region nearest this point
   density: 1.0                  # robots per m^2 (a triangle lattice of d_u = 1 m holds 1.155)
   min_separation: 0.5           # metres
-entry: {rect: [-2.0, 12.0, 2.0, 14.0]}   # where replacement robots appear
+entry: {rect: [-3.0, 0.0, 3.0, 25.0]}   # new robots: where this is 1.2-2 d_u from the swarm
 sensing:
   radius: 2.5                   # SB, metres
   range_noise: 0.10             # sigma, fraction of the range (the paper's sonar)

@@ -51,6 +51,24 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _latest(run_dir: str | None) -> Path:
+    from swarm_cli.run import RUNS
+
+    return Path(run_dir) if run_dir else (RUNS / "latest").resolve()
+
+
+def _kill(args: argparse.Namespace) -> int:
+    from swarm_cli import control
+
+    return control.kill(_latest(args.run_dir), args.robots)
+
+
+def _spawn(args: argparse.Namespace) -> int:
+    from swarm_cli import control
+
+    return control.spawn(_latest(args.run_dir), args.count)
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="scripts/swarm", description=(
         "Run, watch, record and measure a swarm of ROS 2 robot processes that spreads into a "
@@ -80,7 +98,24 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--step-deadline", type=float, help="lockstep deadline per step, wall s")
     run.add_argument("--max-wall-time", type=float, help="give up after this many wall s")
     run.add_argument("--quiet", action="store_true", help="print only errors")
+    run.add_argument("--fail", type=int, help="robots to kill (SIGKILL), interior ones")
+    run.add_argument("--fail-at", type=float, help="sim time of the failure (default: converged)")
+    run.add_argument("--replace", type=int, help="robots to add after the failure")
+    run.add_argument("--replace-at", type=float,
+                     help="sim time of the replacement (default: once repaired)")
+    run.add_argument("--keep-bodies", action="store_true", default=None,
+                     help="failed robots stay as static obstacles others still detect")
     run.set_defaults(handler=_run)
+
+    kill = sub.add_parser("kill", help="kill robots of the running swarm (SIGKILL, no warning)")
+    kill.add_argument("robots", nargs="+", help="robot names, e.g. robot_3")
+    kill.add_argument("--run-dir", help="the run (default: ros2_ws/runs/latest)")
+    kill.set_defaults(handler=_kill)
+
+    spawn = sub.add_parser("spawn", help="add robots to the running swarm at its entry region")
+    spawn.add_argument("count", type=int, help="how many")
+    spawn.add_argument("--run-dir", help="the run (default: ros2_ws/runs/latest)")
+    spawn.set_defaults(handler=_spawn)
 
     analyze = sub.add_parser("analyze", help="recompute summary.json and final.png from a bag")
     analyze.add_argument("run_dir")

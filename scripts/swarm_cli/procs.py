@@ -123,6 +123,7 @@ class ProcessSet:
 
     run_dir: Path
     children: dict[str, Child] = field(default_factory=dict)
+    killed: set[str] = field(default_factory=set)  # failures injected on purpose
     _forkserver: multiprocessing.context.BaseContext | None = None
 
     def start(self, name: str, argv: list[str], env: dict[str, str]) -> Child:
@@ -200,6 +201,7 @@ class ProcessSet:
         child = self.children[name]
         child.send(signal.SIGKILL)
         child.wait(5.0)
+        self.killed.add(name)
         self.save()
 
 

@@ -19,10 +19,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
-from swarm_cli import analysis
+from swarm_cli import analysis, faults
 from swarm_cli.procs import ProcessSet, describe_exit
+from swarm_cli.schedule import FaultSchedule
 from swarm_cli.supervisor import Supervisor
 from swarm_msgs_py import dds, names
 from swarm_robot.core.robot import RobotParams
@@ -68,6 +70,11 @@ class RunOptions:
     robot_niceness: int = 5
     max_wall_time: float = 3600.0
     quiet: bool = False
+    fail: int | None = None
+    replace: int | None = None
+    fail_at: float | None = None
+    replace_at: float | None = None
+    keep_bodies: bool | None = None
 
 
 def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
@@ -83,6 +90,12 @@ def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
     if options.noise is not None:
         overrides["sensing"] = Sensing(scenario.sensing.radius, options.noise,
                                        scenario.sensing.bearing_noise if options.noise else 0.0)
+    asked = {k: getattr(options, k) for k in ("fail", "replace", "fail_at", "replace_at")
+             if getattr(options, k) is not None}
+    if options.keep_bodies is not None:
+        asked["keep_bodies"] = options.keep_bodies
+    if asked:
+        overrides["faults"] = dataclasses.replace(scenario.faults, **asked)
     return path, scenario.with_overrides(**overrides) if overrides else scenario
 
 
@@ -103,11 +116,14 @@ def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
 def world_parameters(scenario_path: Path, scenario: Scenario, options: RunOptions,
                      bag: Path) -> dict:
     values = yaml.safe_load((PARAMS / "world.yaml").read_text())["world"]["ros__parameters"]
+    planned = scenario.faults.fail or scenario.faults.replace
     values.update(scenario_file=str(scenario_path.resolve()), robots=scenario.robots,
                   seed=scenario.seed, max_time=float(scenario.max_time),
                   lockstep=options.lockstep, bag_path=str(bag),
                   record_detections=options.record_detections,
-                  stop_when_converged=options.stop_when_converged,
+                  # With failures planned, the fault schedule decides when the run is over.
+                  stop_when_converged=options.stop_when_converged and not planned,
+                  keep_failed_bodies=scenario.faults.keep_bodies,
                   step_deadline=float(options.step_deadline))
     return values
 
@@ -176,6 +192,21 @@ def status_line(status: dict[str, str], expected: int) -> str:
             f"  [{phase}]")
 
 
+def _act_on(event, procs: ProcessSet, robot_argv, env: dict[str, str], options: RunOptions,
+            progress: Progress) -> None:
+    """The orchestrator's part of an event: kill a robot's process, or start a new one."""
+    if event.kind == "kill_requested" and event.robot in procs.children:
+        procs.kill(event.robot)  # a real fault: no warning, no clean-up
+    elif event.kind == "spawned":
+        procs.start_robot(event.robot, robot_argv(event.robot, names.robot_index(event.robot)),
+                          env, options.robot_niceness)
+        progress.say(f"{event.robot} spawned at ({event.details.get('x')}, "
+                     f"{event.details.get('y')}); its process started")
+    elif event.kind in ("failed", "kill_rejected", "spawn_rejected"):
+        progress.say(f"t = {event.stamp_ns * 1e-9:.1f} s: {event.robot or 'spawn'} {event.kind}"
+                     f" ({event.details.get('reason', '')})")
+
+
 def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) -> None:
     """Close our own ROS node, but never hang the orchestrator on a stuck DDS teardown."""
     closer = threading.Thread(target=supervisor.close, daemon=True)
@@ -223,12 +254,30 @@ def run(options: RunOptions) -> int:
                  f"{'filtered' if options.filtered else 'raw readings'}")
     final_status: dict[str, str] = {}
     discovery_seconds = None
+    schedule: FaultSchedule | None = None
+    (run_dir / "run.json").write_text(json.dumps({
+        "domain_id": domain, "server_port": config.server_port, "scenario": scenario.name,
+        "scenario_file": str(scenario_path.resolve()), "robots": scenario.robots}, indent=1))
     try:
         procs.start("discovery", ["-m", "swarm_world.discovery_server"],
                     {**dds.environment(config, "server"), **log_env})
         procs.start("world", ["-m", "swarm_world.world_node", "--ros-args", "--params-file",
                               str(world_params)], client_env)
-        supervisor = Supervisor(client_env)
+        plan = scenario.faults
+        supervisor = Supervisor(client_env, watch_truth=bool(plan.fail))
+        rng = np.random.default_rng(scenario.seed + 7)
+
+        def kill_interior(count: int) -> None:
+            if supervisor.truth is None:
+                raise RuntimeError("no ground truth received yet: cannot choose who fails")
+            robot_list, xy = supervisor.truth
+            chosen = faults.interior_robots(xy, robot_list, count, scenario.spacing,
+                                            scenario.free_space, rng)
+            progress.say(f"failing {', '.join(chosen)} (SIGKILL)")
+            supervisor.request_kill(chosen)
+
+        schedule = FaultSchedule(plan.fail, plan.replace, scenario.max_time, kill_interior,
+                                 supervisor.request_spawn, plan.fail_at, plan.replace_at)
 
         def robot_argv(name: str, index: int) -> list[str]:
             return ["--ros-args", "-r", f"__ns:={names.robot_namespace(name)}",
@@ -249,6 +298,16 @@ def run(options: RunOptions) -> int:
         while not stop.event.is_set():
             supervisor.spin_once(0.1)
             status = supervisor.status
+            for event in supervisor.take_events():
+                _act_on(event, procs, robot_argv, client_env, options, progress)
+            if schedule.active:
+                before = len(schedule.log)
+                schedule.update(status)
+                for line in schedule.log[before:]:
+                    progress.say(line)
+                if not schedule.active:
+                    final_status = dict(status, finish_reason="faults done")
+                    break
             world_exit = procs.children["world"].poll()
             if world_exit is not None:
                 if status.get("phase") != "finished":
@@ -268,6 +327,8 @@ def run(options: RunOptions) -> int:
                 stuck = [m for m in status.get("unresponsive", "").split() if m
                          and now - procs.children[m].started > stall_limit]
             for name in stuck:
+                if name in procs.killed:
+                    continue  # it is dead on purpose
                 child = procs.children[name]
                 if child.restarts >= 3 and child.poll() is None:
                     continue
@@ -275,7 +336,7 @@ def run(options: RunOptions) -> int:
                              f" after {now - child.started:.0f} s ({describe_exit(child.poll())})"
                              f"; restarting it")
                 procs.stop([name], grace=2.0)
-                procs.start_robot(name, robot_argv(name, robot_names.index(name)), client_env,
+                procs.start_robot(name, robot_argv(name, names.robot_index(name)), client_env,
                                   options.robot_niceness)
                 restarts += 1
             if phase != "discovery" and discovery_seconds is None:
@@ -302,7 +363,8 @@ def run(options: RunOptions) -> int:
         exits.update(procs.stop(["discovery"], grace=5.0))
         signal.signal(signal.SIGINT, signal.SIG_DFL)
     wall = time.monotonic() - started
-    unclean = {n: describe_exit(c) for n, c in exits.items() if c not in (0, None)}
+    unclean = {n: describe_exit(c) for n, c in exits.items()
+               if c not in (0, None) and n not in procs.killed}
     extra = {"scenario": scenario.name, "scenario_file": str(scenario_path), "robots":
              scenario.robots, "seed": scenario.seed, "law": options.law,
              "filtered": options.filtered, "range_noise": scenario.sensing.range_noise,
@@ -310,7 +372,10 @@ def run(options: RunOptions) -> int:
              "discovery_seconds": round(discovery_seconds, 1) if discovery_seconds else None,
              "restarts": restarts, "finish_reason": final_status.get("finish_reason",
                                                                       "interrupted"),
-             "unclean_exits": unclean}
+             "unclean_exits": unclean,
+             "faults": {"fail": scenario.faults.fail, "replace": scenario.faults.replace,
+                        "keep_bodies": scenario.faults.keep_bodies,
+                        "schedule": schedule.log if schedule is not None else []}}
     if not (run_dir / "bag" / "metadata.yaml").exists():
         progress.say("no bag was recorded; nothing to summarise")
         return code or 1

@@ -198,6 +198,7 @@ class WorldNode(Node):
         # Robots the barrier waits for: all at start, spawned ones once they are discovered.
         self.joined: set[str] = set()
         self.answered: set[str] = set()  # robots that answered at least one step
+        self.doomed: set[str] = set()  # robots someone asked to kill
         self.bag = self._open_bag()
         self.phase = "discovery"
         self.finish_reason = ""
@@ -307,8 +308,8 @@ class WorldNode(Node):
                 f"without {', '.join(late)}")
             self.end_step()
         for robot in self.barrier.failed(now):
-            if robot in self.answered:
-                self.fail_robot(robot, "silent")
+            if robot in self.answered or robot in self.doomed:
+                self.fail_robot(robot, "killed" if robot in self.doomed else "silent")
             # A robot that never answered has not failed: it never got going (its side of the
             # connection never settled). It stays, stopped and unwaited-for, and is reported as
             # unresponsive so that the orchestrator restarts its process.
@@ -527,6 +528,8 @@ class WorldNode(Node):
         events = []
         for robot in robots:
             known = robot in self.world.names
+            if known:
+                self.doomed.add(robot)
             events.append(messages.SwarmEvent(self.world.stamp_ns, robot,
                                               "kill_requested" if known else "kill_rejected",
                                               {"reason": "request" if known else

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
+from shapely.geometry import Polygon
 
 from swarm_msgs_py.convert import seconds_to_ns
 from swarm_msgs_py.names import robot_index, robot_name
@@ -118,10 +120,22 @@ class World:
             self._static[name] = pose[:2].copy()
         return pose
 
-    def spawn(self, count: int) -> list[str]:
-        """Add ``count`` robots at the scenario's entry region, with new names."""
+    def entry_region(self) -> Polygon:
+        """Where new robots appear: the scenario's entry region, where it is 1.2 to 2 d_u from
+        the nearest robot: near enough to see the swarm at once, not on top of it."""
+        du = self.scenario.spacing
         existing = np.vstack((self.poses()[:, :2], self.static_xy()))
-        poses = spread(count, self.scenario.entry, self.free_space,
+        if existing.shape[0] == 0:
+            return self.scenario.entry
+        points = shapely.multipoints(existing)
+        band = points.buffer(2.0 * du).difference(points.buffer(1.2 * du))
+        region = self.scenario.entry.intersection(band)
+        return region if region.area > 0.0 else self.scenario.entry
+
+    def spawn(self, count: int) -> list[str]:
+        """Add ``count`` robots in :meth:`entry_region`, with new names."""
+        existing = np.vstack((self.poses()[:, :2], self.static_xy()))
+        poses = spread(count, self.entry_region(), self.free_space,
                        self.scenario.min_separation, self.scenario.body.radius, self.rng,
                        existing_xy=existing)
         names = []
