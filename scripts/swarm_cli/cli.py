@@ -69,6 +69,20 @@ def _spawn(args: argparse.Namespace) -> int:
     return control.spawn(_latest(args.run_dir), args.count)
 
 
+def _fig9(args: argparse.Namespace) -> int:
+    from swarm_cli import campaigns
+
+    return campaigns.figure9(args.scenario, args.robots, args.seed, args.max_time, args.out)
+
+
+def _results(args: argparse.Namespace) -> int:
+    from swarm_cli import campaigns
+    from swarm_cli.run import REPO
+
+    return campaigns.results(args.scenarios, args.laws, args.max_time, REPO / "docs",
+                             args.reuse)
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="scripts/swarm", description=(
         "Run, watch, record and measure a swarm of ROS 2 robot processes that spreads into a "
@@ -125,6 +139,22 @@ def parser() -> argparse.ArgumentParser:
     clean = sub.add_parser("clean", help="kill processes a crashed run left behind (pids.json)")
     clean.add_argument("run_dirs", nargs="*", help="run folders (default: all)")
     clean.set_defaults(handler=_clean)
+    figure = sub.add_parser("fig9", help="paper Fig. 9: true distance to s1 and s2, three runs "
+                                          "(no noise, raw 10%% noise, filtered)")
+    figure.add_argument("--scenario", default="curved")
+    figure.add_argument("--robots", type=int)
+    figure.add_argument("--seed", type=int)
+    figure.add_argument("--max-time", type=float, default=150.0, help="sim s per run")
+    figure.add_argument("--out", type=Path, help="folder of the three runs and the figure")
+    figure.set_defaults(handler=_fig9)
+
+    results = sub.add_parser("results", help="full-size runs of every scenario and law; "
+                                             "writes docs/results.md")
+    results.add_argument("--scenarios", nargs="+", default=["flat", "curved", "obstacle"])
+    results.add_argument("--laws", nargs="+", default=["lattice", "paper"])
+    results.add_argument("--max-time", type=float, default=300.0, help="sim s per run")
+    results.add_argument("--reuse", type=Path, help="a results folder: keep its finished runs")
+    results.set_defaults(handler=_results)
     return top
 
 

@@ -1,0 +1,125 @@
+"""Commands that chain several runs: Fig. 9 and the results of docs/results.md.
+
+Each run is its own `scripts/swarm run` process (a process loads its Fast DDS profiles once, so
+runs never share one), in sequence, each with its own run folder.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from swarm_cli import fig9
+from swarm_cli.run import REPO, RUNS, resolve_scenario
+from swarm_world.core.scenario import load_scenario
+
+SWARM = REPO / "scripts" / "swarm"
+
+
+def _run(args: list[str], run_dir: Path) -> dict:
+    """One `scripts/swarm run`, its output passed through; returns its summary."""
+    print(f"\n=== scripts/swarm run {' '.join(args)}", flush=True)
+    code = subprocess.call([sys.executable, str(SWARM), "run", *args, "--run-dir", str(run_dir)])
+    summary_path = run_dir / "summary.json"
+    if code != 0 or not summary_path.exists():
+        raise SystemExit(f"swarm: the run in {run_dir} failed (exit {code})")
+    return json.loads(summary_path.read_text())
+
+
+def figure9(scenario: str, robots: int | None, seed: int | None, max_time: float,
+            out: Path | None) -> int:
+    folder = out or RUNS / f"fig9-{datetime.datetime.now():%Y%m%d-%H%M%S}-{scenario}"
+    folder.mkdir(parents=True, exist_ok=False)
+    common = ["--scenario", scenario, "--max-time", str(max_time), "--no-stop"]
+    if robots:
+        common += ["--robots", str(robots)]
+    if seed is not None:
+        common += ["--seed", str(seed)]
+    loaded = load_scenario(resolve_scenario(scenario))
+    curves = {}
+    for key, label, settings in fig9.RUNS:
+        args = common + ["--noise", str(settings["noise"])]
+        if not settings["filtered"]:
+            args.append("--raw")
+        _run(args, folder / key)
+        curves[key] = (label, *fig9.neighbour_distances(folder / key / "bag",
+                                                        0.4 * loaded.spacing))
+    title = f"{scenario}, {robots or loaded.robots} robots"
+    fig9.plot(curves, loaded.dt, loaded.spacing, title, folder / "fig9.png")
+    final = {key: {"s1": round(float(c[2][-1]) / loaded.spacing, 4),
+                   "s2": round(float(c[3][-1]) / loaded.spacing, 4)} for key, c in curves.items()}
+    (folder / "fig9.json").write_text(json.dumps(final, indent=2))
+    print(f"\nFig. 9: {folder / 'fig9.png'}\nfinal mean distances / d_u: {final}")
+    return 0
+
+
+def results(scenarios: list[str], laws: list[str], max_time: float, docs: Path,
+            reuse: Path | None) -> int:
+    """Full-size runs of every scenario with every law; writes docs/results.md and its PNGs."""
+    folder = reuse or RUNS / f"results-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+    folder.mkdir(parents=True, exist_ok=True)
+    images = docs / "img"
+    images.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for scenario in scenarios:
+        for law in laws:
+            run_dir = folder / f"{scenario}-{law}"
+            if (run_dir / "summary.json").exists():
+                summary = json.loads((run_dir / "summary.json").read_text())
+            else:
+                summary = _run(["--scenario", scenario, "--law", law, "--max-time",
+                                str(max_time)], run_dir)
+            shutil.copy(run_dir / "final.png", images / f"{scenario}-{law}.png")
+            rows.append((scenario, law, summary))
+    (docs / "results.md").write_text(_results_page(rows, folder))
+    print(f"\n{docs / 'results.md'}")
+    return 0
+
+
+def _fmt(value, digits: int = 2) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
+    lines = [
+        "# Results: the paper's law and the default law on the paper's scenarios",
+        "",
+        "Written by `scripts/swarm results` (do not edit by hand); the runs are in "
+        f"`{folder.relative_to(REPO) if folder.is_relative_to(REPO) else folder}`.",
+        "Separate robot processes, lockstep, 10% range noise (σ = 10% of the range, bearing σ = "
+        "0.02 rad), Kalman filter on, the scenario's seed for both laws. Each run stops once "
+        "converged (within d_u ± 5% ≥ 95% and the swarm still for 10 s) or at its time limit.",
+        "",
+        "| scenario | law | robots | time s | within ±5% | within ±1% | nearest / d_u | "
+        "coordination | holes | components | contacts | min distance end / run | wall row / d_u "
+        "| wall row ±0.05 | steps/s | wall s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for scenario, law, summary in rows:
+        m = summary["metrics"]
+        world = summary.get("world", {})
+        lines.append(
+            f"| {scenario} | {law} | {m['robots']} | {_fmt(m['time'], 0)} | "
+            f"{_fmt(m['within5'])} | {_fmt(m['within1'])} | {_fmt(m['nn_mean'], 3)} ± "
+            f"{_fmt(m['nn_std'], 3)} | {_fmt(m['coordination_mean'])} | {m['holes']} | "
+            f"{m['components']} | {m.get('contacts', 0)} | {_fmt(m['min_distance'])} / "
+            f"{_fmt(m['min_distance_run'])} | {_fmt(m['wall_row_mean'], 3)} | "
+            f"{_fmt(m['wall_row_share_ok'])} | {world.get('steps_per_second', '—')} | "
+            f"{_fmt(summary.get('wall_time'), 0)} |")
+    lines += ["", "Coordination histograms (robots with 0, 1, ... 8+ neighbours within 1.15 d_u):",
+              ""]
+    for scenario, law, summary in rows:
+        lines.append(f"* {scenario}, {law}: {summary['metrics']['coordination_histogram']}")
+    lines += ["", "## Final configurations", ""]
+    for scenario, law, _ in rows:
+        lines.append(f"### {scenario}, {law} law\n\n"
+                     f"![{scenario} {law}](img/{scenario}-{law}.png)\n")
+    return "\n".join(lines) + "\n"
