@@ -14,6 +14,6 @@
     adaptive_filter: true   # process noise adapts: the filter sharpens while the swarm is still
     gain: 1.0               # 1/s
     turn_gain: 3.0          # 1/s
-    dead_band: 0.02         # d_u
+    dead_band: 0.002        # d_u
     safety_distance: 0.4    # d_u
     seed: 0                 # set per robot by the orchestrator

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -80,7 +81,12 @@ def test_a_dead_robot_costs_the_lockstep_at_most_one_deadline(fault_run) -> None
     killed = summary["faults"]["failed_robots"]
     log = (run_dir / "logs" / "world.log").read_text().splitlines()
     waits = [line for line in log if "deadline" in line and any(r in line for r in killed)]
-    assert len(waits) == 1  # the three died together: one deadline, then nobody waits
+    # The kills land within a step or two of each other, so one to three deadlines in all,
+    # but each dead robot is waited for once and then never again.
+    assert 1 <= len(waits) <= len(killed)
+    for robot in killed:
+        named = [line for line in waits if re.search(rf"\b{robot}\b", line)]
+        assert len(named) == 1, (robot, waits)
     # The world kept stepping: it reached the end long after the failure.
     assert summary["metrics"]["time"] > summary["faults"]["failure_time"] + 20
 

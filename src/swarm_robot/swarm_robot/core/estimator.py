@@ -18,7 +18,10 @@ leaves open are settled here (``docs/algorithm.md``, "Estimator"):
   floor, and the filter averages ever more readings of a neighbour that has stopped.
 
 The measurement covariance follows the sensor: range sigma proportional to the range, bearing
-sigma fixed, rotated to the reading's bearing.
+sigma fixed, rotated to the bearing. It is taken at the *predicted* position, not at the reading:
+with noise proportional to the range, a reading that happens to be short would otherwise claim a
+smaller variance, earn more weight, and bias every estimate short (by ~2% at 10% noise,
+measured).
 
 The border is tracked per ring reading as a line (distance to the robot and direction),
 carried through ego-motion the same way and filtered by a 2-state Kalman filter.
@@ -36,6 +39,10 @@ from scipy.optimize import linear_sum_assignment
 from swarm_robot.core.planar import rotation, wrap
 
 _GATE_CHI2 = 13.8  # chi-square, 2 dof, 99.9%: a reading this unlikely is someone else
+_EGO_TRANSLATION_ERROR = 0.1  # sigma of the own translation, fraction of the commanded one
+_EGO_TURN_ERROR = 0.02  # sigma of the own rotation, fraction of the commanded one
+_BORDER_Q_DISTANCE = 0.002  # metres per step: border distance process noise of a still robot
+_BORDER_Q_ANGLE = 0.002  # radians per step: the same for the border's direction
 _FAR = 1e6
 
 
@@ -182,10 +189,11 @@ class NeighbourTracker:
             range(len(detections)))
         if len(self):
             kf = self._predict(ego)
+            expected = measurement_covariances(kf.x.reshape(-1, 2), params)
             matches, unmatched_tracks, unmatched_detections = self._associate(
-                kf, detections, covariances)
+                kf, detections, expected)
             if matches:
-                self._update(kf, matches, detections, covariances)
+                self._update(kf, matches, detections, expected)
             self._x = kf.x.reshape(-1, 2)
             self._P = _diagonal_blocks(kf.P)
         self._misses[unmatched_tracks] += 1
@@ -212,8 +220,13 @@ class NeighbourTracker:
         """Eqs. (2)-(3), carried into the new body frame by the robot's own motion."""
         count = len(self)
         F_one, offset = ego.transform()
-        # Own-motion uncertainty: the command may not be what happened (a blocked move).
-        ego_sigma = 0.1 * ego.translation + 0.05 * abs(ego.dtheta)
+        # Own-motion uncertainty: the command may not be what happened (a blocked move). A turn
+        # misjudged by a small fraction displaces each neighbour in proportion to its range; a
+        # fixed term instead would blur the whole neighbourhood every time the robot turns in
+        # place to make a centimetre's correction.
+        ranges = np.hypot(self._x[:, 0], self._x[:, 1])
+        ego_sigma = (_EGO_TRANSLATION_ERROR * ego.translation
+                     + _EGO_TURN_ERROR * abs(ego.dtheta) * ranges)
         q = self._q if self.params.adaptive else np.full(count, self.params.process_noise_max)
         kf = KalmanFilter(dim_x=2 * count, dim_z=2)
         kf.x = self._x.reshape(-1, 1).copy()
@@ -223,15 +236,16 @@ class NeighbourTracker:
                    Q=np.kron(np.diag(q * q + ego_sigma * ego_sigma), np.eye(2)))
         return kf
 
-    def _associate(self, kf: KalmanFilter, detections: np.ndarray, covariances: np.ndarray
+    def _associate(self, kf: KalmanFilter, detections: np.ndarray, expected: np.ndarray
                    ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
+        """Gated minimum-cost matching; ``expected`` are the tracks' measurement covariances."""
         count = len(detections)
         tracks = len(self)
         if not count:
             return [], list(range(tracks)), []
         # Mahalanobis distance of every (track, detection) pair, 2x2 inverses in closed form.
         x = kf.x.reshape(-1, 2)
-        S = _diagonal_blocks(kf.P)[:, None, :, :] + covariances[None, :, :, :]
+        S = (_diagonal_blocks(kf.P) + expected)[:, None, :, :]
         innovation = detections[None, :, :] - x[:, None, :]
         a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
         u, v = innovation[..., 0], innovation[..., 1]
@@ -245,7 +259,7 @@ class NeighbourTracker:
                 [c for c in range(count) if c not in matched_columns])
 
     def _update(self, kf: KalmanFilter, matches: list[tuple[int, int]], detections: np.ndarray,
-                covariances: np.ndarray) -> None:
+                expected: np.ndarray) -> None:
         """Eqs. (4)-(8) for the matched neighbours, then the adaptation of their W."""
         tracks = np.array([t for t, _ in matches])
         readings = np.array([d for _, d in matches])
@@ -253,8 +267,7 @@ class NeighbourTracker:
         for row, track in enumerate(tracks):
             H[2 * row:2 * row + 2, 2 * track:2 * track + 2] = np.eye(2)
         kf.dim_z = H.shape[0]
-        kf.update(detections[readings].reshape(-1, 1), R=_block_diagonal(covariances[readings]),
-                  H=H)
+        kf.update(detections[readings].reshape(-1, 1), R=_block_diagonal(expected[tracks]), H=H)
         self._misses[tracks] = 0
         self._hits[tracks] += 1
         if not self.params.adaptive:
@@ -331,9 +344,11 @@ class BorderTracker:
             inward = np.array([-math.sin(tangent), math.cos(tangent)])
             # Moving along the inward normal takes the robot away from the border.
             moved = float(inward @ translation)
+            # The border does not move: only the robot's own motion blurs it. The small floor
+            # lets a still robot average the wall down to millimetres, as for a still neighbour.
             track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=np.eye(2), F=np.eye(2),
-                             Q=np.diag([(0.02 + 0.2 * ego.translation) ** 2,
-                                        (0.01 + 0.3 * ego.translation) ** 2]))
+                             Q=np.diag([(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2,
+                                        (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]))
         unmatched = list(range(len(self._tracks)))
         for foot, tangent in zip(feet, tangents):
             distance = math.hypot(foot[0], foot[1])
@@ -349,6 +364,9 @@ class BorderTracker:
                 continue
             unmatched.remove(best)
             track = self._tracks[best]
+            # As for neighbours, the range noise is the sensor's at the predicted distance: at
+            # the reading's own, short readings would weigh more and bias the wall near.
+            R[0, 0] = (params.range_noise * max(track.kf.x[0, 0], 0.05)) ** 2 + 1e-6
             # Compare angles on the same branch before the linear update.
             predicted = track.kf.x[1, 0]
             z = np.array([[distance], [predicted + wrap(tangent - predicted)]])

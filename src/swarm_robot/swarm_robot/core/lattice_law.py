@@ -1,21 +1,31 @@
 """The default law: the paper's triangles, made to reach a uniform lattice (``--law lattice``).
 
-Each rule is named and argued in ``docs/algorithm.md`` ("The default law"). In short, each step
-the robot, alone, in its own body frame (x forward, y left, metres, robot at the origin):
+Each rule is named and argued in ``docs/algorithm_default_law.md``. In short, each step the
+robot, alone, in its own body frame (x forward, y left, metres, robot at the origin):
 
-1. **Fits the local lattice** to what it sees: the orientation from the 6-fold average of the
-   directions of all bonds (pairs about d_u apart) among the robots within SB, and the offset
-   from the circular mean of everyone's position modulo the lattice. A border it stands in front
-   of joins the fit: its direction is a lattice direction and it is a row of the lattice.
-2. **Chooses a site** of that lattice: normally the nearest one. It moves to another empty site
-   within reach only when the new one has at least two more occupied neighbours (surface
-   tension: arms fold in, notches fill, holes close from the rim), or when its site is taken by
-   a robot nearer to it. Claims are randomised and committed, so robots around a vacancy do not
-   all rush in at once and then back off.
-3. **Forms the paper's triangles around that site**: for every two lattice-adjacent neighbours
-   of the site, the point at d_u from both on the site's side; near a border, with the paper's
-   virtual point p_v. The target is the mean of those apexes. Averaging over every triangle
-   removes the short bias of choosing one pair by noisy nearest distance.
+1. **Fits the local lattice** to what it sees (:func:`fit_lattice`): the orientation from the
+   6-fold average of the directions of all bonds (pairs about d_u apart) among the robots within
+   SB, pulled toward the direction of every border in view; the offset from the circular mean of
+   the neighbours' positions modulo the lattice. A border the robot stands in the first row of
+   fixes both: the rows run along it and the line of the border is a row.
+2. **Maps the sites around it** (:func:`survey`): which are occupied, which belong to a border,
+   how many occupied-or-border neighbours each has (its *score*: the number of equilateral
+   triangles a robot there could be part of, the paper's max sum E_i).
+3. **Chooses a site** (:meth:`LatticeLaw._choose`): its own, unless it is taken by a nearer
+   robot (then the best free one in view), or a site in reach scores at least ``move_gain``
+   more (surface tension: arms fold in, notches fill), or an enclosed vacancy next to it lies on
+   the border side of it (vacancy migration: vacancies travel away from the border, to the free
+   surface, where the surface-tension rule fills them). Moves are randomised and committed, so
+   robots around a vacancy do not all rush in at once and then back off.
+4. **Forms the paper's triangles around that site** (:func:`triangle_target`): for every two
+   lattice-adjacent neighbours of the site, the point at d_u from both on the site's side; where
+   a neighbouring site is the border's, the paper's virtual point p_v on the border takes its
+   place. The target is the mean of those apexes: averaging over every triangle removes the
+   short bias of choosing one pair by noisy nearest distance.
+5. **Settles** (:meth:`LatticeLaw._settle`): it stays still until the target is further than a
+   threshold tied to the filter's current uncertainty, then moves until it is well within it.
+   As the neighbours' estimates sharpen the thresholds shrink, so small strains keep relaxing
+   while noise alone does not make the robot twitch.
 
 Collision avoidance is the controller's (:mod:`swarm_robot.core.controller`).
 """
@@ -28,10 +38,35 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.core.law import Decision, Perception, inward_normal
-from swarm_robot.core.planar import SQRT3, apex, project_on_line, rotation
+from swarm_robot.core.planar import apex, rotation
 
-# Lattice-index offsets of the six neighbours of a site, counter-clockwise.
+# Lattice-index offsets of the six neighbours of a site, counter-clockwise from a1.
 NEIGHBOUR_OFFSETS = ((1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1))
+
+
+def _grid(radius: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index offsets of the sites within ``radius`` lattice spacings, nearest first.
+
+    Returns (K, 2) offsets, (K,) their distances in spacings, and (K, 6) the row of each one's
+    six neighbours (-1 where a neighbour lies outside the grid).
+    """
+    span = range(-radius - 1, radius + 2)
+    offsets = sorted(((i, j) for i in span for j in span if i * i + j * j + i * j <= radius ** 2),
+                     key=lambda ij: (ij[0] ** 2 + ij[1] ** 2 + ij[0] * ij[1], ij))
+    where = {ij: k for k, ij in enumerate(offsets)}
+    neighbours = np.array([[where.get((i + di, j + dj), -1) for di, dj in NEIGHBOUR_OFFSETS]
+                           for i, j in offsets], dtype=int)
+    array = np.array(offsets, dtype=int)
+    distances = np.sqrt(array[:, 0] ** 2 + array[:, 1] ** 2 + array[:, 0] * array[:, 1])
+    return array, distances, neighbours
+
+
+# The sites a robot can judge: everything within 3 spacings of its own site covers its SB.
+GRID_OFFSETS, GRID_DISTANCES, GRID_NEIGHBOURS = _grid(3)
+_GRID_RADIUS = 3
+_GRID_LOOKUP = np.full((2 * _GRID_RADIUS + 3, 2 * _GRID_RADIUS + 3), -1, dtype=int)
+_GRID_LOOKUP[GRID_OFFSETS[:, 0] + _GRID_RADIUS + 1, GRID_OFFSETS[:, 1] + _GRID_RADIUS + 1] = \
+    np.arange(len(GRID_OFFSETS))
 
 
 @dataclass(frozen=True)
@@ -40,160 +75,361 @@ class LatticeParams:
 
     Attributes:
         spacing: d_u, metres.
+        sensing_radius: SB: beyond it a site's emptiness cannot be judged.
         bond_tolerance: two robots within d_u (1 +- this) are a bond of the lattice fit.
         fit_scale: Gaussian length of the fit's weights: nearer robots count more.
         border_weight: weight of a border in the orientation fit, relative to all bonds seen.
         border_align: a border within this angle (radians) of a lattice direction sets the rows.
+        front_snap: a robot in the first row of a border nearer than this takes the border's
+            direction exactly and the border line as a row.
         site_clearance: a site nearer than this to a border is no site (it is the border's).
         occupied_radius: a robot within this of a site occupies it.
         move_gain: a robot moves to another site when that one has this many more neighbours.
-        reach: sites within this distance of the robot are candidates.
-        claim_probability: chance per step to start a move, once worth it.
+        reach: sites within this distance of the robot are candidates for a voluntary move.
+        claim_probability: chance per step to start a surface-tension move, once worth it.
+        migrate_probability: chance per step to step into an enclosed vacancy on the border side.
+        claim_steps: a committed move not completed in this many steps is given up.
+        reached: a committed site nearer than this is reached.
+        rest_sigmas: a resting robot starts moving when its target is further than this many
+            sigmas of the target's uncertainty (or ``rest_floor``, the larger).
+        rest_floor: smallest start threshold.
+        rest_cap: largest start threshold.
+        stop_sigmas: a moving robot stops when its target is nearer than this many sigmas (or
+            ``stop_floor``, the larger).
+        stop_floor: smallest stop threshold.
+        stop_cap: largest stop threshold.
     """
 
     spacing: float = 1.0
+    sensing_radius: float = 2.5
     bond_tolerance: float = 0.25
     fit_scale: float = 2.5
     border_weight: float = 1.0
     border_align: float = math.radians(15.0)
+    front_snap: float = 1.3
     site_clearance: float = 0.5
     occupied_radius: float = 0.45
     move_gain: int = 2
     reach: float = 2.1
     claim_probability: float = 0.25
+    migrate_probability: float = 0.05
+    claim_steps: int = 200
+    reached: float = 0.15
+    rest_sigmas: float = 4.0
+    rest_floor: float = 0.004
+    rest_cap: float = 0.025
+    stop_sigmas: float = 1.0
+    stop_floor: float = 0.002
+    stop_cap: float = 0.008
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
             raise ValueError(f"spacing must be > 0, got {self.spacing}")
+        if self.sensing_radius <= 1.0:
+            raise ValueError(f"sensing_radius must exceed 1 d_u, got {self.sensing_radius}")
         if not 0 < self.bond_tolerance < 0.5:
             raise ValueError(f"bond_tolerance must be in (0, 0.5), got {self.bond_tolerance}")
         if self.move_gain < 1:
             raise ValueError(f"move_gain must be >= 1, got {self.move_gain}")
-        if not 0 <= self.claim_probability <= 1:
-            raise ValueError("claim_probability must be in [0, 1]")
+        for name in ("claim_probability", "migrate_probability"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 0 < self.stop_floor <= self.rest_floor:
+            raise ValueError("need 0 < stop_floor <= rest_floor")
+        if not 0 < self.stop_sigmas <= self.rest_sigmas:
+            raise ValueError("need 0 < stop_sigmas <= rest_sigmas")
 
 
 @dataclass(frozen=True)
-class BorderRow:
-    """A border the robot is in the first row of, body frame (foot point, direction, distance)."""
+class BorderLine:
+    """A border in view as a line, body frame.
+
+    Attributes:
+        foot: nearest border point, metres.
+        tangent: border direction there, radians (free space on its left).
+        distance: robot to foot, metres.
+        front: True when no neighbour stands nearer to the foot than the robot: the robot is
+            in the first row along this border.
+    """
 
     foot: np.ndarray
     tangent: float
     distance: float
+    front: bool
 
     def height(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance (metres) of points from the border line, positive in free space."""
+        """Signed distance (metres) of points (m, 2) from the border line, + in free space."""
         return (np.asarray(points).reshape(-1, 2) - self.foot) @ inward_normal(self.tangent)
 
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Points (m, 2) projected on the border line: the paper's virtual points p_v."""
+        points = np.asarray(points).reshape(-1, 2)
+        return points - np.outer(self.height(points), inward_normal(self.tangent))
 
-def front_rows(perception: Perception, params: LatticeParams) -> list[BorderRow]:
-    """Borders the robot is in the first row of: nobody stands nearer to its foot point."""
+
+def border_lines(perception: Perception, params: LatticeParams) -> list[BorderLine]:
+    """Every border in view, each marked whether the robot is in its first row."""
     points = perception.neighbours.positions
     border = perception.border
-    rows = []
+    lines = []
     for foot, tangent, distance in zip(border.feet, border.tangents, border.distances):
+        front = True
         if points.shape[0]:
             to_foot = np.hypot(points[:, 0] - foot[0], points[:, 1] - foot[1])
-            if np.any(to_foot < distance - 0.1 * params.spacing):
-                continue
-        rows.append(BorderRow(np.asarray(foot, dtype=float), float(tangent), float(distance)))
-    return rows
+            front = not np.any(to_foot < distance - 0.1 * params.spacing)
+        lines.append(BorderLine(np.asarray(foot, dtype=float), float(tangent), float(distance),
+                                front))
+    return lines
 
 
 @dataclass(frozen=True)
 class LatticeFit:
-    """A triangular lattice in the body frame: site n (integer pair) is at basis @ (n + offset)."""
+    """A triangular lattice in the body frame: site n (integer pair) is at basis @ (n + offset).
 
-    basis: np.ndarray  # columns a1, a2, metres
+    Attributes:
+        basis: (2, 2) columns a1, a2, metres.
+        inverse: inverse of ``basis``.
+        offset: fractional offset of the sites, each in [-0.5, 0.5).
+        order: 6-fold bond order in [0, 1]: 1 when every bond seen lies along the lattice.
+        aligned: the border whose direction the rows follow, if any.
+    """
+
+    basis: np.ndarray
     inverse: np.ndarray
-    offset: np.ndarray  # fractional, in [-0.5, 0.5)
-    bonds: int
+    offset: np.ndarray
+    order: float
+    aligned: BorderLine | None
 
-    def site(self, index: tuple[int, int] | np.ndarray) -> np.ndarray:
-        return self.basis @ (np.asarray(index, dtype=float) + self.offset)
+    def sites(self, indices: np.ndarray) -> np.ndarray:
+        """(m, 2) positions, metres, of the sites with integer indices (m, 2)."""
+        return (np.asarray(indices, dtype=float).reshape(-1, 2) + self.offset) @ self.basis.T
 
     def nearest_index(self, points: np.ndarray) -> np.ndarray:
-        """(m, 2) integer index of the site nearest to each point (m, 2)."""
-        fractional = np.asarray(points).reshape(-1, 2) @ self.inverse.T - self.offset
-        # Rounding in the skew basis can miss the nearest site by one; check the neighbours.
-        base = np.floor(fractional).astype(int)
-        best = base.copy()
-        best_distance = np.full(base.shape[0], np.inf)
-        for di in (0, 1):
-            for dj in (0, 1):
-                index = base + (di, dj)
-                positions = (index + self.offset) @ self.basis.T
-                distance = np.hypot(*(positions - np.asarray(points).reshape(-1, 2)).T)
-                better = distance < best_distance
-                best[better], best_distance[better] = index[better], distance[better]
-        return best
+        """(m, 2) integer index of the site nearest to each point (m, 2), metres."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        base = np.floor(points @ self.inverse.T - self.offset).astype(int)
+        # The nearest site is a corner of the lattice rhombus the point falls in.
+        corners = base[:, None, :] + np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]
+        positions = (corners + self.offset) @ self.basis.T
+        gaps = positions - points[:, None, :]
+        best = np.argmin(gaps[..., 0] ** 2 + gaps[..., 1] ** 2, axis=1)
+        return corners[np.arange(points.shape[0]), best]
 
 
-def _circular_mean(values: np.ndarray, weights: np.ndarray) -> float:
-    """Weighted mean of fractional values on the unit circle, in [-0.5, 0.5)."""
-    total = np.sum(weights * np.exp(2j * np.pi * values))
+def _circular_mean(values: np.ndarray, weights: np.ndarray, extra: complex = 0.0) -> float:
+    """Weighted mean of fractional values on the unit circle, in [-0.5, 0.5).
+
+    ``extra`` is a further phasor (weight times exp(2 pi i value)) to include.
+    """
+    total = np.sum(weights * np.exp(2j * np.pi * values)) + extra
     return float(np.angle(total) / (2.0 * np.pi)) if abs(total) > 1e-12 else 0.0
 
 
-def fit_lattice(points: np.ndarray, rows: list[BorderRow], borders: list[BorderRow],
-                params: LatticeParams) -> LatticeFit | None:
+def _wrap_sixth(angle: float) -> float:
+    """Angle (radians) wrapped to [-pi/6, pi/6): equal modulo the lattice's 60 degrees."""
+    return (angle + math.pi / 6.0) % (math.pi / 3.0) - math.pi / 6.0
+
+
+def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticeParams
+                ) -> LatticeFit | None:
     """Fit a lattice of spacing d_u to the robot (origin), its neighbours and its borders.
 
-    ``rows`` are the borders the robot is in the first row of, ``borders`` all it sees.
+    Args:
+        points: (m, 2) neighbour positions, body frame, metres.
+        borders: the borders in view.
+        params: the law's settings.
 
-    Returns None when there is nothing to fit: no bond and no border.
+    Returns:
+        The fit, or None when there is nothing to fit: no bond and no border.
     """
     du = params.spacing
-    everyone = np.vstack((np.zeros((1, 2)), np.asarray(points).reshape(-1, 2)))
+    everyone = np.vstack((np.zeros((1, 2)), np.asarray(points, dtype=float).reshape(-1, 2)))
     weights = np.exp(-np.sum(everyone ** 2, axis=1) / (2.0 * (params.fit_scale * du) ** 2))
     gaps = everyone[None, :, :] - everyone[:, None, :]
     lengths = np.hypot(gaps[..., 0], gaps[..., 1])
-    first, second = np.nonzero(np.triu(np.abs(lengths - du) < params.bond_tolerance * du, 1))
-    angles = np.arctan2(gaps[first, second, 1], gaps[first, second, 0])
-    pair_weights = weights[first] * weights[second]
-    z = np.sum(pair_weights * np.exp(6j * angles))
-    # Every border in view pulls the lattice's directions toward its own, the nearer the more:
-    # that is what aligns the rows above the first with the wall.
-    # Its weight is relative to all the bonds seen, so that it dominates near the border.
-    for border in borders:
-        weight = params.border_weight * math.exp(-(border.distance / (2.0 * du)) ** 2)
-        z += weight * max(1.0, float(pair_weights.sum())) * np.exp(6j * border.tangent)
+    bonded = np.triu(np.abs(lengths - du) < params.bond_tolerance * du, 1)
+    # The robot's own bonds only when its neighbours have none among themselves: a robot off
+    # its site would otherwise tilt the lattice it is trying to join.
+    if np.any(bonded[1:]):
+        bonded[0] = False
+    first, second = np.nonzero(bonded)
     if first.size == 0 and not borders:
         return None
+    angles = np.arctan2(gaps[first, second, 1], gaps[first, second, 0])
+    pair_weights = weights[first] * weights[second]
+    bond_total = float(pair_weights.sum())
+    z = complex(np.sum(pair_weights * np.exp(6j * angles)))
+    # Every border in view pulls the lattice's directions toward its own, the nearer the more:
+    # that is what aligns the rows above the first with the wall. Its weight is relative to
+    # all the bonds seen, so that it dominates near the border.
+    total = bond_total
+    for border in borders:
+        weight = params.border_weight * math.exp(-(border.distance / (2.0 * du)) ** 2)
+        z += weight * max(1.0, bond_total) * np.exp(6j * border.tangent)
+        total += weight * max(1.0, bond_total)
     theta = float(np.angle(z) / 6.0)
-    # Rows along the nearest border when it is (nearly) a lattice direction.
+    order = abs(z) / total if total > 0 else 0.0
+    # Rows along the nearest border when it is (nearly) a lattice direction; exactly along it
+    # for a robot of its first row, which the border alone places.
     aligned = None
-    near_rows = [row for row in rows if row.distance < 1.5 * du]
-    if near_rows:
-        row = min(near_rows, key=lambda r: r.distance)
-        turn = round((row.tangent - theta) / (math.pi / 3.0))
-        if abs(row.tangent - theta - turn * math.pi / 3.0) < params.border_align:
-            theta += turn * math.pi / 3.0
-            aligned = row
+    if borders:
+        border = min(borders, key=lambda b: b.distance)
+        miss = _wrap_sixth(border.tangent - theta)
+        if border.front and border.distance < params.front_snap * du:
+            theta, aligned = border.tangent, border
+        elif abs(miss) < params.border_align:
+            # The same lattice (directions repeat every 60 degrees), a1 relabelled along it.
+            theta, aligned = border.tangent - miss, border
     a1 = du * np.array([math.cos(theta), math.sin(theta)])
-    a2 = rotation(math.pi / 3.0) @ a1
-    basis = np.column_stack((a1, a2))
+    basis = np.column_stack((a1, rotation(math.pi / 3.0) @ a1))
     inverse = np.linalg.inv(basis)
     # The offset comes from the neighbours only: were the robot to count itself (with the
     # largest weight), it would always find itself on a site, and two robots crowding one
     # site would each believe the site theirs.
     fractional = everyone[1:] @ inverse.T
     others = weights[1:]
-    if not others.size:
-        fractional, others = np.zeros((1, 2)), np.ones(1)
     offset = np.array([_circular_mean(fractional[:, 0], others),
-                       _circular_mean(fractional[:, 1], others)])
+                       _circular_mean(fractional[:, 1], others)]) if others.size else np.zeros(2)
     if aligned is not None:
-        # The border line is a row: its points share the second fractional coordinate.
+        # The border line is a row: its points share the second fractional coordinate. For a
+        # robot of the first row the border alone sets it (its neighbours may be a whole row
+        # off the wall); further up it is one vote among the neighbours'.
         wall = float((aligned.foot @ inverse.T)[1])
-        total = (np.sum(others * np.exp(2j * np.pi * fractional[:, 1]))
-                 + params.border_weight * np.exp(2j * np.pi * wall))
-        offset[1] = float(np.angle(total) / (2.0 * np.pi))
-    return LatticeFit(basis, inverse, offset, int(first.size))
+        if aligned.front and aligned.distance < params.front_snap * du:
+            offset[1] = wall - math.floor(wall + 0.5)
+        else:
+            weight = params.border_weight * math.exp(-(aligned.distance / (2.0 * du)) ** 2)
+            offset[1] = _circular_mean(fractional[:, 1], others, weight * max(1.0, others.sum())
+                                       * np.exp(2j * np.pi * wall))
+    return LatticeFit(basis, inverse, offset, float(order), aligned)
+
+
+@dataclass(frozen=True)
+class Survey:
+    """The sites around the robot's own, in :data:`GRID_OFFSETS` order (row 0: its own site).
+
+    Attributes:
+        own: integer index of the robot's own (nearest) site.
+        positions: (K, 2) site positions, body frame, metres.
+        occupant: (K,) row in the neighbour array of the robot on each site, -1 if none.
+        slack: (K,) that robot's distance to the site, metres (inf if none).
+        border: (K,) index of the border a site belongs to (nearer than the clearance), -1 if
+            none.
+        visible: (K,) sites near enough for their emptiness to be judged.
+        score: (K,) occupied or border neighbours of each site (the robot itself not counted).
+    """
+
+    own: np.ndarray
+    positions: np.ndarray
+    occupant: np.ndarray
+    slack: np.ndarray
+    border: np.ndarray
+    visible: np.ndarray
+    score: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.border < 0
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self.occupant >= 0
+
+    def available(self) -> np.ndarray:
+        """(K,) sites the robot may take: valid and empty, or held by a robot further than it."""
+        distance = np.hypot(self.positions[:, 0], self.positions[:, 1])
+        return self.valid & (self.slack > distance)
+
+
+def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
+           params: LatticeParams) -> Survey:
+    """Map the sites around the robot: occupants, borders, visibility and scores."""
+    du = params.spacing
+    own = fit.nearest_index(np.zeros((1, 2)))[0]
+    positions = fit.sites(own + GRID_OFFSETS)
+    count = len(GRID_OFFSETS)
+    occupant = np.full(count, -1, dtype=int)
+    slack = np.full(count, np.inf)
+    if points.shape[0]:
+        relative = fit.nearest_index(points) - own + _GRID_RADIUS + 1
+        inside = np.all((relative >= 0) & (relative < _GRID_LOOKUP.shape[0]), axis=1)
+        rows = np.full(points.shape[0], -1, dtype=int)
+        rows[inside] = _GRID_LOOKUP[relative[inside, 0], relative[inside, 1]]
+        gaps = np.full(points.shape[0], np.inf)
+        known = rows >= 0
+        gaps[known] = np.hypot(*(points[known] - positions[rows[known]]).T)
+        # Nearest first, so that the last write on a site is its nearest robot.
+        for j in np.argsort(-gaps):
+            if gaps[j] < params.occupied_radius * du:
+                occupant[rows[j]], slack[rows[j]] = j, gaps[j]
+    border = np.full(count, -1, dtype=int)
+    for b, line in enumerate(borders):
+        border[(border < 0) & (line.height(positions) < params.site_clearance * du)] = b
+    distances = np.hypot(positions[:, 0], positions[:, 1])
+    visible = distances < (params.sensing_radius - params.occupied_radius) * du
+    held = np.append((occupant >= 0) | (border >= 0), False)  # index -1: outside the grid
+    score = held[GRID_NEIGHBOURS].sum(axis=1)
+    return Survey(own, positions, occupant, slack, border, visible, score)
+
+
+@dataclass(frozen=True)
+class Triangles:
+    """The paper's triangles around one site.
+
+    Attributes:
+        target: mean apex, body frame, metres (the site itself when there is no triangle).
+        pairs: the (s1, s2) pair of each triangle, body frame, metres.
+        members: rows in the neighbour array of the robots in any triangle.
+    """
+
+    target: np.ndarray
+    pairs: list[tuple[np.ndarray, np.ndarray]]
+    members: list[int]
+
+
+def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[BorderLine],
+                    params: LatticeParams) -> Triangles:
+    """Mean apex of the paper's triangles around grid row ``site``.
+
+    The ring is the site's six lattice neighbours: an occupied one contributes its robot, a
+    border one the paper's virtual point p_v (the site projected on the border; for a wall row
+    robot that is the midpoint of it and its row neighbour, projected on the border, as in the
+    paper). Every two consecutive ring members give the point at d_u from both on the site's
+    side (phi_interaction), and the target is their mean.
+    """
+    centre = sites.positions[site]
+    ring: list[np.ndarray | None] = []
+    robots: list[int] = []
+    for k in GRID_NEIGHBOURS[site]:
+        member, robot = None, -1
+        if k >= 0:
+            robot = int(sites.occupant[k])
+            if robot >= 0:
+                member = points[robot]
+            elif sites.border[k] >= 0:
+                member = borders[sites.border[k]].project(sites.positions[k])[0]
+        ring.append(member)
+        robots.append(robot)
+    apexes, pairs, members = [], [], set()
+    for k in range(6):
+        a, b = ring[k], ring[(k + 1) % 6]
+        if a is None or b is None:
+            continue
+        point = apex(a, b, centre, params.spacing)
+        if point is not None:
+            apexes.append(point)
+            pairs.append((a, b))
+            members.update(r for r in (robots[k], robots[(k + 1) % 6]) if r >= 0)
+    target = np.mean(apexes, axis=0) if apexes else centre
+    return Triangles(target, pairs, sorted(members))
 
 
 class LatticeLaw:
-    """The default law; keeps one piece of memory: the site it has committed to move to."""
+    """The default law.
+
+    Memory: the site it has committed to move to (body frame, carried through its own motion)
+    and for how long, and whether it is resting (the hysteresis of :meth:`_settle`).
+    """
 
     name = "lattice"
 
@@ -201,6 +437,8 @@ class LatticeLaw:
         self.params = params
         self.rng = rng if rng is not None else np.random.default_rng()
         self._claim: np.ndarray | None = None  # body-frame position of a committed site
+        self._claim_age = 0
+        self._resting = False
 
     def carry(self, transform: tuple[np.ndarray, np.ndarray]) -> None:
         """Move the committed site into the new body frame (F @ p + offset)."""
@@ -210,133 +448,153 @@ class LatticeLaw:
 
     def decide(self, perception: Perception) -> Decision:
         params = self.params
-        du = params.spacing
         points = perception.neighbours.positions
-        rows = front_rows(perception, params)
-        borders = [BorderRow(np.asarray(f, dtype=float), float(t), float(d)) for f, t, d in
-                   zip(perception.border.feet, perception.border.tangents,
-                       perception.border.distances)]
-        fit = fit_lattice(points, rows, borders, params)
+        borders = border_lines(perception, params)
+        fit = fit_lattice(points, borders, params)
         if fit is None:
-            return self._approach(points, rows)
+            self._resting = False
+            return self._approach(points, borders)
+        sites = survey(fit, points, borders, params)
+        site, mode = self._choose(sites, borders)
+        if mode == "squeezed":
+            return self._squeeze(points, borders)
+        triangles = triangle_target(site, sites, points, borders, params)
+        s1, s2 = triangles.pairs[0] if triangles.pairs else (None, None)
+        if mode != "triangles":
+            self._resting = False
+            return Decision(triangles.target, s1, s2, mode, hold=True)
+        return self._settle(triangles, perception.neighbours.sigmas)
 
-        indices = fit.nearest_index(points)
-        sites = (indices + fit.offset) @ fit.basis.T
-        slack = np.hypot(*(points - sites).T) if points.shape[0] else np.zeros(0)
-        occupant: dict[tuple[int, int], int] = {}
-        for j, (index, gap) in enumerate(zip(map(tuple, indices), slack)):
-            if gap < params.occupied_radius * du and (
-                    index not in occupant or gap < slack[occupant[index]]):
-                occupant[index] = j
-        own = tuple(fit.nearest_index(np.zeros((1, 2)))[0])
+    def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
+        """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.
 
-        normals = [inward_normal(t) for t in perception.border.tangents]
-
-        def valid(index: tuple[int, int]) -> bool:
-            position = fit.site(index)
-            return all(float(np.dot(position - foot, normal)) >= params.site_clearance * du
-                       for foot, normal in zip(perception.border.feet, normals))
-
-        def available(index: tuple[int, int]) -> bool:
-            if not valid(index):
-                return False
-            j = occupant.get(index)
-            return j is None or slack[j] > math.hypot(*fit.site(index))
-
-        def score(index: tuple[int, int]) -> int:
-            total = 0
-            for di, dj in NEIGHBOUR_OFFSETS:
-                neighbour = (index[0] + di, index[1] + dj)
-                if neighbour in occupant or not valid(neighbour):
-                    total += 1  # a robot there, or the border: either holds the site
-            return total
-
-        site = self._choose(fit, own, available, score)
-        target, s1, s2 = self._triangles(fit, site, occupant, points, rows)
-        mode = "move" if site != own else "triangles"
-        return Decision(target, s1, s2, mode, hold=site != own)
-
-    def _choose(self, fit: LatticeFit, own: tuple[int, int], available, score
-                ) -> tuple[int, int]:
-        """The site to go to: the own one, a committed one, or a better empty one nearby."""
+        The uncertainty of the mean apex is about that of one of its robots divided by the
+        square root of half the number of triangles (each robot is in two); border points count
+        as no better known than the robots. The thresholds are capped so that noise never
+        excuses a misplacement the lattice would show.
+        """
         params = self.params
         du = params.spacing
+        used = sigmas[triangles.members] if triangles.members else sigmas
+        sigma = float(np.sqrt(np.mean(used ** 2))) if used.size else 0.0
+        sigma /= math.sqrt(max(1.0, 0.5 * len(triangles.pairs)))
+        start = min(max(params.rest_floor * du, params.rest_sigmas * sigma), params.rest_cap * du)
+        stop = min(max(params.stop_floor * du, params.stop_sigmas * sigma), params.stop_cap * du)
+        distance = math.hypot(*triangles.target)
+        if self._resting and distance > start:
+            self._resting = False
+        elif not self._resting and distance < stop:
+            self._resting = True
+        s1, s2 = triangles.pairs[0] if triangles.pairs else (None, None)
+        details = {"sigma": sigma, "start": start}
+        if self._resting:
+            return Decision(None, s1, s2, "rest", details=details)
+        return Decision(triangles.target, s1, s2, "triangles", details=details)
+
+    def _choose(self, sites: Survey, borders: list[BorderLine]) -> tuple[int, str]:
+        """The grid row of the site to go to, and the rule that chose it."""
+        params = self.params
+        du = params.spacing
+        available = sites.available() & sites.visible
+        distances = np.hypot(sites.positions[:, 0], sites.positions[:, 1])
         if self._claim is not None:
-            index = tuple(fit.nearest_index(self._claim.reshape(1, 2))[0])
-            reached = math.hypot(*fit.site(index)) < 0.15 * du
-            if reached or not available(index) or index == own:
+            self._claim_age += 1
+            row = int(np.argmin(np.hypot(*(sites.positions - self._claim).T)))
+            if (row == 0 or not available[row] or distances[row] < params.reached * du
+                    or self._claim_age > params.claim_steps):
                 self._claim = None
             else:
-                self._claim = fit.site(index)
-                return index
-        own_ok = available(own)
-        own_score = score(own) if own_ok else -1
-        best, best_score = own, own_score
-        span = int(math.ceil(params.reach)) + 1
-        for di in range(-span, span + 1):
-            for dj in range(-span, span + 1):
-                index = (own[0] + di, own[1] + dj)
-                if index == own or math.hypot(*fit.site(index)) > params.reach * du:
-                    continue
-                if not available(index):
-                    continue
-                value = score(index)
-                if value > best_score or (value == best_score and best != own and
-                                          math.hypot(*fit.site(index)) <
-                                          math.hypot(*fit.site(best))):
-                    best, best_score = index, value
-        if best == own:
-            return own
-        # Forced when the own site is taken by a nearer robot; voluntary moves are randomised.
-        forced = not own_ok
-        gain = best_score >= own_score + params.move_gain
-        if forced or (gain and self.rng.random() < params.claim_probability):
-            self._claim = fit.site(best)
-            return best
-        return own
+                self._claim = sites.positions[row].copy()
+                return row, "move"
+        score = sites.score
+        if not sites.available()[0]:
+            # Forced: the own site is a nearer robot's (or the border's). The best free site
+            # in view, the nearest among equals; for an interstitial deep in the lattice that
+            # may be one at the edge of view, not yet known to be empty.
+            candidates = np.flatnonzero(sites.available()
+                                        & (distances < (params.sensing_radius - 0.1) * du))
+            if candidates.size:
+                best = candidates[np.lexsort((distances[candidates], -score[candidates]))[0]]
+                return self._commit(sites, best, "forced")
+            return 0, "squeezed"
+        # Surface tension: a site in reach with more triangles.
+        reach = available & (distances <= params.reach * du)
+        reach[0] = False
+        gain = np.where(reach, score - score[0], -99)
+        best = int(np.argmax(gain - 1e-3 * distances))
+        # A robot in no triangle (fewer than two held neighbours, e.g. the end of a chain or
+        # of a V) takes any site that gives it one: the lattice alone would call a V of three
+        # robots, two sites apart at its ends, finished.
+        needed = 1 if score[0] < 2 else params.move_gain
+        if gain[best] >= needed and self.rng.random() < params.claim_probability:
+            return self._commit(sites, best, "move")
+        # Vacancy migration: step into an enclosed vacancy next to the own site when that moves
+        # the vacancy away from the border (toward the free surface).
+        migrate = self._migration(sites, available, borders)
+        if migrate >= 0 and self.rng.random() < params.migrate_probability:
+            return self._commit(sites, migrate, "migrate")
+        return 0, "triangles"
 
-    def _triangles(self, fit: LatticeFit, site: tuple[int, int],
-                   occupant: dict[tuple[int, int], int], points: np.ndarray,
-                   rows: list[BorderRow]):
-        """Mean apex of the triangles of lattice-adjacent neighbours around ``site``."""
-        du = self.params.spacing
-        centre = fit.site(site)
-        ring: list[np.ndarray | None] = []
-        for di, dj in NEIGHBOUR_OFFSETS:
-            j = occupant.get((site[0] + di, site[1] + dj))
-            ring.append(points[j] if j is not None else None)
-        # In a border row the sites below are on the border: the paper's virtual point p_v (the
-        # midpoint of the robot and its row neighbour, projected on the border) is that site.
-        for row in rows:
-            for k, (di, dj) in enumerate(NEIGHBOUR_OFFSETS):
-                below = fit.site((site[0] + di, site[1] + dj))
-                if ring[k] is None and row.height(below)[0] < 0.25 * du:
-                    ring[k] = project_on_line(below, row.foot, row.tangent)
-        apexes, pairs = [], []
-        for k in range(6):
-            a, b = ring[k], ring[(k + 1) % 6]
-            if a is None or b is None:
+    def _migration(self, sites: Survey, available: np.ndarray,
+                   borders: list[BorderLine]) -> int:
+        """Grid row of an adjacent vacancy worth stepping into, or -1.
+
+        An adjacent empty site whose other neighbours are all held (a vacancy, or one of a
+        pair) and which scores no less than the own site, so the step loses no triangle; and
+        it must lie nearer the nearest border than the own site, or, with no border in view,
+        on the side where fewer empty sites are seen.
+        """
+        empty = sites.valid & ~sites.occupied & sites.visible
+        held = np.append(sites.occupied | ~sites.valid, False)
+        best, best_rank = -1, 0.0
+        for row in GRID_NEIGHBOURS[0]:
+            if row < 0 or not available[row] or sites.occupied[row]:
                 continue
-            point = apex(a, b, centre, du)
-            if point is not None:
-                apexes.append(point)
-                pairs.append((a, b))
-        if not apexes:
-            present = [p for p in ring if p is not None]
-            return centre, (present[0] if present else None), None
-        target = np.mean(apexes, axis=0)
-        s1, s2 = min(pairs, key=lambda ab: float(np.hypot(*(apex(*ab, centre, du) - target))))
-        return target, s1, s2
+            ring = GRID_NEIGHBOURS[row]
+            holes = sum(1 for k in ring if k != 0 and not held[k])
+            if holes > 1 or sites.score[row] < sites.score[0]:
+                continue
+            if borders:
+                line = min(borders, key=lambda b: b.distance)
+                drop = float(line.height(sites.positions[0])[0]
+                             - line.height(sites.positions[row])[0])
+                rank = drop / self.params.spacing - 0.25
+            else:
+                direction = sites.positions[row] - sites.positions[0]
+                side = (sites.positions - sites.positions[0]) @ direction
+                rank = float(np.sum(empty & (side < 0)) - np.sum(empty & (side > 0)))
+            if rank > best_rank:
+                best, best_rank = int(row), rank
+        return best
 
-    def _approach(self, points: np.ndarray, rows: list[BorderRow]) -> Decision:
-        """Nobody at bond distance and no border near: close in on the nearest robot."""
+    def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
+        self._claim = sites.positions[row].copy()
+        self._claim_age = 0
+        return row, mode
+
+    def _squeeze(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
+        """No free site anywhere in view: an extra robot, pressed out of the crowd.
+
+        Pressed against a border, it leaves through the rows straight away from it (toward the
+        free surface); elsewhere, away from the mean direction of its neighbours.
+        """
+        du = self.params.spacing
+        near = [line for line in borders if line.distance < 1.5 * du]
+        if near:
+            away = inward_normal(min(near, key=lambda b: b.distance).tangent)
+        else:
+            distances = np.maximum(np.hypot(points[:, 0], points[:, 1]), 1e-6)
+            away = -np.sum(points / distances[:, None], axis=0)
+        length = math.hypot(*away)
+        target = du * away / length if length > 1e-6 else np.array([du, 0.0])
+        return Decision(target, None, None, "squeezed", hold=True)
+
+    def _approach(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
+        """Nobody at bond distance and no border in view: close in on the nearest robot."""
         du = self.params.spacing
         if points.shape[0] == 0:
-            if rows:
-                row = min(rows, key=lambda r: r.distance)
-                return Decision(row.foot + SQRT3 / 2.0 * du * inward_normal(row.tangent),
-                                mode="border-alone")
             return Decision(None, mode="alone")
         nearest = points[int(np.argmin(np.hypot(points[:, 0], points[:, 1])))]
         distance = math.hypot(*nearest)
         return Decision(nearest - du * nearest / distance, nearest, None, "approach")
+

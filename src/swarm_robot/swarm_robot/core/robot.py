@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_msgs_py.motion import arc_displacement
-
 from swarm_robot.core.controller import ControllerParams, avoid, guard_speed, unicycle_command
 from swarm_robot.core.estimator import (
     BorderTracker,
@@ -47,7 +46,7 @@ class RobotParams:
     adaptive_filter: bool = True
     gain: float = 1.0
     turn_gain: float = 3.0
-    dead_band: float = 0.02
+    dead_band: float = 0.002
     safety_distance: float = 0.4
     seed: int = 0
     controller: ControllerParams = field(init=False, repr=False)
@@ -69,7 +68,7 @@ class RobotParams:
         object.__setattr__(self, "estimator", EstimatorParams(
             range_noise=self.range_noise, bearing_noise=self.bearing_noise,
             sensing_radius=self.sensing_radius, process_noise_max=step_reach,
-            process_noise_min=min(0.002 * self.spacing, step_reach),
+            process_noise_min=min(0.0005 * self.spacing, step_reach),
             adaptive=self.adaptive_filter, filtered=self.filtered))
 
 

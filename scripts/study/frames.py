@@ -1,0 +1,87 @@
+"""Run one headless scenario and draw snapshots: bonds green within d_u +- 5%, red short, blue long.
+
+    .venv/bin/python scripts/study/frames.py --scenario flat --robots 30 --seed 2 \
+        --steps 600 --every 100 --out /tmp/frames.png [-r dead_band=0.005]
+
+Also usable on saved poses: ``--poses a.npy b.npy`` draws those instead of running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from scipy.spatial import cKDTree
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from study_headless import SCENARIOS, _value  # noqa: E402
+
+from swarm_cli import headless  # noqa: E402
+from swarm_world.core.scenario import load_scenario  # noqa: E402
+
+
+def draw(ax, xy: np.ndarray, scenario, title: str, modes: list[str] | None = None) -> None:
+    """Bonds coloured by length, robots as dots (red: not in the 'triangles' mode)."""
+    for ring in scenario.border_rings():
+        ax.plot(ring[:, 0], ring[:, 1], "k-", lw=1)
+    for i, j in cKDTree(xy).query_pairs(1.15 * scenario.spacing):
+        d = np.linalg.norm(xy[i] - xy[j]) / scenario.spacing
+        colour = "g" if abs(d - 1) <= 0.05 else ("r" if d < 0.95 else "b")
+        ax.plot(*xy[[i, j]].T, colour, lw=1)
+    colours = ["k" if not modes or m == "triangles" else "m" for m in (modes or [""] * len(xy))]
+    ax.scatter(xy[:, 0], xy[:, 1], c=colours, s=10, zorder=3)
+    ax.set_xlim(xy[:, 0].min() - 1, xy[:, 0].max() + 1)
+    ax.set_ylim(xy[:, 1].min() - 1, xy[:, 1].max() + 1)
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=8)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--scenario", default="flat")
+    parser.add_argument("--robots", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--every", type=int, default=100)
+    parser.add_argument("--cols", type=int, default=3)
+    parser.add_argument("-r", action="append", default=[])
+    parser.add_argument("--poses", nargs="*", default=[])
+    parser.add_argument("--out", default="/tmp/frames.png")
+    args = parser.parse_args()
+    scenario = load_scenario(SCENARIOS / f"{args.scenario}.yaml")
+    changes = dict(seed=args.seed) | ({"robots": args.robots} if args.robots else {})
+    scenario = scenario.with_overrides(**changes)
+    frames = []
+    if args.poses:
+        frames = [(np.load(p)[:, :2], Path(p).stem, None) for p in args.poses]
+    else:
+        overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in args.r)}
+        state = headless.start(scenario, overrides)
+        frames.append((state.poses[:, :2].copy(), "step 0", None))
+        for _ in range(args.steps):
+            state.advance()
+            if state.step % args.every == 0:
+                m = state.metrics()
+                frames.append((state.poses[:, :2].copy(),
+                               f"step {state.step} w5={m['within5']:.2f} holes={m['holes']}",
+                               [r.mode for r in state.last_results]))
+    rows = (len(frames) + args.cols - 1) // args.cols
+    fig, axes = plt.subplots(rows, args.cols, figsize=(5 * args.cols, 3.6 * rows), squeeze=False)
+    for ax in axes.flat[len(frames):]:
+        ax.axis("off")
+    for ax, (xy, title, modes) in zip(axes.flat, frames):
+        draw(ax, xy, scenario, title, modes)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=70)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,274 @@
+"""The default law on hand-built configurations with known answers (no simulation).
+
+Every configuration is in the robot's body frame: the robot at the origin, neighbours as the
+filter would report them, a wall as a foot point and a direction (free space on its left).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarm_robot.core import lattice_law as law_module
+from swarm_robot.core.estimator import BorderEstimate, NeighbourEstimate
+from swarm_robot.core.law import Perception
+from swarm_robot.core.planar import SQRT3, apex, rotation
+
+PARAMS = law_module.LatticeParams()
+SB = PARAMS.sensing_radius
+
+
+def sites_around(origin: np.ndarray, theta: float = 0.0, radius: float = SB + 1.0
+                 ) -> np.ndarray:
+    """The other robots of a perfect lattice at angle ``theta`` whose robot-free site is
+    ``origin``: the robot sits at (0, 0), displaced by ``-origin`` from its own site."""
+    basis = rotation(theta) @ np.array([[1.0, 0.5], [0.0, SQRT3 / 2]])
+    n = np.array([(i, j) for i in range(-6, 7) for j in range(-6, 7) if (i, j) != (0, 0)],
+                 dtype=float)
+    points = n @ basis.T + origin
+    return points[np.hypot(*points.T) < radius]
+
+
+def perception(points, feet=(), tangents=(), sigma: float = 0.005) -> Perception:
+    """What a robot would see: neighbours within SB (never itself) and the borders."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    distance = np.hypot(*points.T)
+    points = points[(distance > 1e-6) & (distance < SB)]
+    feet = np.asarray(feet, dtype=float).reshape(-1, 2)
+    border = BorderEstimate(feet, np.asarray(tangents, dtype=float).reshape(-1),
+                            np.hypot(feet[:, 0], feet[:, 1]))
+    return Perception(NeighbourEstimate(points, np.full(len(points), sigma),
+                                        np.full(len(points), 100)), border)
+
+
+def law(**changes) -> law_module.LatticeLaw:
+    return law_module.LatticeLaw(law_module.LatticeParams(**changes), np.random.default_rng(0))
+
+
+def wall_lattice(height: float = SQRT3 / 2, shift: float = 0.0) -> np.ndarray:
+    """The other robots of a wall-aligned lattice, wall at y = -height, first row sqrt(3)/2 above.
+
+    The robot (origin) is ``shift`` along its row from its own (robot-free) site.
+    """
+    own_row = round(height / (SQRT3 / 2)) - 1
+    rows = np.array([(i + 0.5 * ((j - own_row) % 2) - shift, -height + SQRT3 / 2 * (1 + j))
+                     for j in range(0, 5) for i in range(-5, 6)
+                     if (i, j) != (0, own_row)])
+    return rows
+
+
+def test_grid_tables_are_consistent() -> None:
+    assert tuple(law_module.GRID_OFFSETS[0]) == (0, 0)
+    assert np.all(np.diff(law_module.GRID_DISTANCES) >= -1e-12)  # nearest first
+    for k, row in enumerate(law_module.GRID_NEIGHBOURS):
+        for direction, neighbour in enumerate(row):
+            if neighbour >= 0:
+                # Neighbourhood is symmetric: the opposite direction leads back.
+                assert law_module.GRID_NEIGHBOURS[neighbour][(direction + 3) % 6] == k
+    assert np.all(law_module.GRID_NEIGHBOURS[0] >= 0)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, -0.7, 1.2])
+@pytest.mark.parametrize("shift", [(0.0, 0.0), (0.23, -0.41), (-0.5, 0.3)])
+def test_the_fit_recovers_a_rotated_translated_lattice(theta: float, shift) -> None:
+    points = sites_around(np.array(shift), theta)
+    points = points[np.hypot(*points.T) < SB]
+    fit = law_module.fit_lattice(points, [], PARAMS)
+    assert fit is not None
+    assert fit.order == pytest.approx(1.0, abs=1e-9)
+    fitted = math.atan2(fit.basis[1, 0], fit.basis[0, 0])
+    assert law_module._wrap_sixth(fitted - theta) == pytest.approx(0.0, abs=1e-9)
+    # Every neighbour sits exactly on a site of the fit.
+    sites = fit.sites(fit.nearest_index(points))
+    assert np.max(np.hypot(*(sites - points).T)) < 1e-9
+
+
+def test_a_robot_on_its_site_in_a_perfect_lattice_stays() -> None:
+    robot = law()
+    for _ in range(5):
+        decision = robot.decide(perception(sites_around(np.zeros(2), 0.4)))
+        assert decision.mode == "rest"
+        assert decision.target is None
+
+
+def test_a_displaced_robot_is_sent_back_to_its_site() -> None:
+    displacement = np.array([0.12, -0.07])
+    decision = law().decide(perception(sites_around(-displacement, 0.2)))
+    assert decision.mode == "triangles"
+    np.testing.assert_allclose(decision.target, -displacement, atol=1e-9)
+
+
+def test_a_vacancy_next_to_the_robot_has_the_known_counts() -> None:
+    points = sites_around(np.zeros(2))
+    vacancy = np.array([1.0, 0.0])
+    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    view = perception(points)
+    fit = law_module.fit_lattice(view.neighbours.positions, [], PARAMS)
+    sites = law_module.survey(fit, view.neighbours.positions, [], PARAMS)
+    row = int(np.argmin(np.hypot(*(sites.positions - vacancy).T)))
+    assert not sites.occupied[row]
+    # The vacancy: six neighbours, one of them the robot itself, which is not counted.
+    assert sites.score[row] == 5
+    # The robot's own site: six neighbours, one of them the vacancy.
+    assert sites.score[0] == 5
+    assert sites.available()[row]
+    assert not sites.available()[1 if row != 1 else 2]  # an occupied neighbour site
+
+
+def test_surface_tension_moves_a_dangling_robot_into_a_notch() -> None:
+    # A flat top surface (the row y = 0 and those below it) with a notch at (2, 0); the robot
+    # hangs above it at (1.5, 0.87), so its only neighbour is (1, 0). The notch has four.
+    rows = np.array([(i + 0.5 * (j % 2), -SQRT3 / 2 * j) for j in range(4) for i in range(-5, 6)])
+    rows = rows[~((rows[:, 0] == 2.0) & (rows[:, 1] == 0.0))]
+    robot_at = np.array([1.5, SQRT3 / 2])
+    decision = law(claim_probability=1.0).decide(perception(rows - robot_at))
+    assert decision.mode == "move"
+    np.testing.assert_allclose(decision.target, np.array([2.0, 0.0]) - robot_at, atol=1e-6)
+
+
+@pytest.mark.parametrize("height", [0.6, 0.866, 1.2])
+def test_p_v_holds_a_wall_row_robot_at_sqrt3_over_2(height: float) -> None:
+    """Two row neighbours at +-d_u, a wall below: the target is sqrt(3)/2 above the wall."""
+    neighbours = [(-1.0, SQRT3 / 2 - height), (1.0, SQRT3 / 2 - height)]
+    view = perception(neighbours, feet=[(0.0, -height)], tangents=[0.0])
+    decision = law().decide(view)
+    # Resting means already within the stop threshold of the target.
+    target = np.zeros(2) if decision.target is None else decision.target
+    tolerance = PARAMS.stop_floor if decision.target is None else 1e-9
+    assert target[1] + height == pytest.approx(SQRT3 / 2, abs=tolerance)
+    assert target[0] == pytest.approx(0.0, abs=tolerance)
+
+
+def test_p_v_is_the_paper_midpoint_projected_on_the_wall() -> None:
+    line = law_module.BorderLine(np.array([0.0, -0.9]), 0.0, 0.9, True)
+    robot, neighbour = np.zeros(2), np.array([1.0, 0.0])
+    # The site below the robot and its row neighbour is their midpoint, moved down the row.
+    midpoint = line.project(0.5 * (robot + neighbour))[0]
+    np.testing.assert_allclose(midpoint, [0.5, -0.9], atol=1e-12)
+    assert line.height(np.array([[0.0, 0.0]]))[0] == pytest.approx(0.9)
+
+
+def test_a_wall_aligns_the_fit_of_a_first_row_robot() -> None:
+    # The neighbours' row is tilted by 8 degrees; a first-row robot takes the wall's direction.
+    tilt = math.radians(8.0)
+    neighbours = [rotation(tilt) @ np.array([x, 0.0]) for x in (-1.0, 1.0)]
+    view = perception(neighbours, feet=[(0.0, -0.9)], tangents=[0.0])
+    borders = law_module.border_lines(view, PARAMS)
+    fit = law_module.fit_lattice(view.neighbours.positions, borders, PARAMS)
+    assert fit.aligned is not None
+    assert math.atan2(fit.basis[1, 0], fit.basis[0, 0]) == pytest.approx(0.0, abs=1e-12)
+    # And the wall line is a row: the site below the robot lies on it.
+    below = fit.sites(fit.nearest_index(np.array([[0.0, -0.9]])))[0]
+    assert below[1] == pytest.approx(-0.9, abs=1e-9)
+
+
+def test_the_mean_apex_is_unbiased_under_noise_where_one_nearest_pair_is_not() -> None:
+    """The robot on its site, the six neighbours seen with 5% noise, many times.
+
+    The mean apex over all six triangles stays centred and at d_u from the true neighbours;
+    the paper's single pair, chosen by noisy nearest distance, does not (its triangle is built
+    on the two neighbours whose errors happen to bring them nearest).
+    """
+    rng = np.random.default_rng(3)
+    ring = np.array([[math.cos(a), math.sin(a)] for a in np.arange(6) * math.pi / 3])
+    ours, paper = [], []
+    for _ in range(400):
+        seen = ring + 0.05 * rng.standard_normal(ring.shape)
+        decision = law(rest_floor=0.0001, stop_floor=0.0001, stop_sigmas=0.01,
+                       rest_sigmas=0.01).decide(perception(seen, sigma=0.0001))
+        target = np.zeros(2) if decision.target is None else decision.target
+        ours.append(np.hypot(*(ring - target).T).mean())
+        # The paper's choice: the nearest neighbour, then the one minimising the path.
+        distance = np.hypot(*seen.T)
+        first = int(np.argmin(distance))
+        path = np.hypot(*(seen - seen[first]).T) + distance
+        path[first] = np.inf
+        second = int(np.argmin(path))
+        point = apex(seen[first], seen[second], np.zeros(2), 1.0)
+        paper.append(np.hypot(*(ring[[first, second]] - point).T).mean())
+    assert np.mean(ours) == pytest.approx(1.0, abs=0.004)
+    assert abs(np.mean(paper) - 1.0) > 0.015
+
+
+def test_a_vacancy_in_the_wall_row_draws_the_robot_above_it_down() -> None:
+    # Robot in the second row; the wall-row site below-right of it is empty.
+    height = SQRT3  # the robot's height above the wall
+    points = wall_lattice(height)
+    vacancy = np.array([0.5, -SQRT3 / 2])
+    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    view = perception(points, feet=[(0.0, -height)], tangents=[0.0])
+    decision = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
+    assert decision.mode == "migrate"
+    np.testing.assert_allclose(decision.target, vacancy, atol=0.02)
+
+
+def test_a_vacancy_above_the_robot_does_not_draw_it_up() -> None:
+    # The same vacancy seen from the wall row below it: moving up would send the vacancy down.
+    height = SQRT3 / 2
+    points = wall_lattice(height)
+    vacancy = np.array([0.5, SQRT3 / 2])
+    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    view = perception(points, feet=[(0.0, -height)], tangents=[0.0])
+    decision = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
+    assert decision.mode == "rest"
+
+
+def test_rest_and_move_thresholds_give_hysteresis() -> None:
+    robot = law()
+    ring = sites_around(np.zeros(2))
+    assert robot.decide(perception(ring)).mode == "rest"
+    # A small offset (below the start threshold) does not wake it.
+    small = np.array([0.8 * PARAMS.rest_floor, 0.0])
+    assert robot.decide(perception(ring + small)).mode == "rest"
+    # A larger one does; once moving it keeps going below the start threshold ...
+    assert robot.decide(perception(ring + np.array([0.05, 0.0]))).mode == "triangles"
+    assert robot.decide(perception(ring + small)).mode == "triangles"
+    # ... until it is within the stop threshold.
+    assert robot.decide(perception(ring + 0.5 * np.array([PARAMS.stop_floor, 0.0]))
+                        ).mode == "rest"
+
+
+def test_noisier_estimates_raise_the_start_threshold() -> None:
+    ring = sites_around(np.zeros(2))
+    offset = np.array([0.015, 0.0])
+    calm = law()
+    calm.decide(perception(ring, sigma=0.001))
+    assert calm.decide(perception(ring + offset, sigma=0.001)).mode == "triangles"
+    noisy = law()
+    noisy.decide(perception(ring, sigma=0.02))
+    assert noisy.decide(perception(ring + offset, sigma=0.02)).mode == "rest"
+
+
+def test_an_interstitial_against_the_wall_leaves_away_from_it() -> None:
+    # Squeezed between two wall-row robots, under a complete lattice: nothing free in view.
+    height = 0.3
+    points = wall_lattice(height, shift=0.5)
+    view = perception(points, feet=[(0.0, -height)], tangents=[0.0])
+    decision = law().decide(view)
+    assert decision.mode == "squeezed"
+    assert decision.target[1] > 0.9  # straight up, away from the wall
+
+
+def test_a_committed_move_follows_the_robot_s_own_motion() -> None:
+    robot = law()
+    robot._claim = np.array([1.0, 0.0])
+    # The robot drove 0.2 m forward and turned left by 0.1 rad.
+    F = rotation(-0.1)
+    robot.carry((F, -F @ np.array([0.2, 0.0])))
+    np.testing.assert_allclose(robot._claim, F @ np.array([0.8, 0.0]), atol=1e-12)
+
+
+def test_alone_it_stays_and_with_one_far_robot_it_closes_in() -> None:
+    assert law().decide(perception([])).mode == "alone"
+    decision = law().decide(perception([(2.0, 0.0)]))
+    assert decision.mode == "approach"
+    np.testing.assert_allclose(decision.target, [1.0, 0.0])
+
+
+def test_params_are_validated() -> None:
+    with pytest.raises(ValueError, match="move_gain"):
+        law_module.LatticeParams(move_gain=0)
+    with pytest.raises(ValueError, match="stop_floor"):
+        law_module.LatticeParams(stop_floor=0.01, rest_floor=0.005)
