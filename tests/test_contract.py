@@ -63,8 +63,8 @@ def test_profiles_confine_dds_to_loopback(tmp_path, role: str) -> None:
     assert "ROS_DISCOVERY_SERVER" not in env and env["PATH"] == "/bin"
     assert env["ROS_DOMAIN_ID"] == "7" and env["RMW_IMPLEMENTATION"] == "rmw_fastrtps_cpp"
     assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(config.profile(role))
-    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == ("SYSTEM_DEFAULT" if role == "server"
-                                                    else "LOCALHOST")
+    # Not LOCALHOST: rmw_fastrtps would then add a shared-memory transport to the profile's.
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
 
 
 def test_domain_and_port_are_checked(tmp_path) -> None:

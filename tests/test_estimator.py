@@ -77,7 +77,8 @@ def test_anonymous_shuffled_readings_keep_their_tracks() -> None:
     assert len(tracker) == 4
     truth = poses[1:, :2]
     for point in truth:
-        assert np.min(np.hypot(*(estimate.positions - point).T)) < 0.06
+        # A hundred readings of sigma 10% of the range: well under half of one reading's sigma.
+        assert np.min(np.hypot(*(estimate.positions - point).T)) < 0.05 * np.hypot(*point)
     assert estimate.hits.min() > 90  # nobody was dropped and restarted
 
 

@@ -41,3 +41,16 @@ def test_a_late_robot_that_answers_again_is_waited_for_again() -> None:
     assert barrier.suspects == []
     barrier.open(2, ["robot_0"], now=1.3)
     assert barrier.waiting_for() == ["robot_0"]
+
+
+def test_a_repeated_answer_counts_once() -> None:
+    """A robot answers a resent step again; the world must not take (or record) it twice."""
+    barrier = StepBarrier(deadline=1.0, failure_timeout=3.0)
+    barrier.open(5, ["robot_0", "robot_1"], now=0.0)
+    assert barrier.command("robot_0", 0.1)
+    assert barrier.report("robot_0", 5, 0.1)
+    assert not barrier.command("robot_0", 1.1)
+    assert not barrier.report("robot_0", 5, 1.1)
+    assert barrier.waiting_for() == ["robot_1"]
+    barrier.open(6, ["robot_0", "robot_1"], now=2.0)
+    assert barrier.command("robot_0", 2.1)  # a new step: a new answer

@@ -9,6 +9,7 @@ world:
     lockstep: true              # wait for every robot each step (false: free-running)
     step_deadline: 2.0          # s
     join_deadline: 30.0         # s to wait for a robot's first answer
+    resend_period: 1.0          # s of silence before a step's readings are sent again
     failure_timeout: 5.0        # s of silence after a deadline: the robot has failed
     realtime_factor: 1.0        # free-running only: sim s per wall s
     bag_path: ""                # empty: no recording

@@ -9,6 +9,7 @@ from __future__ import annotations
 import datetime
 import json
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -21,9 +22,29 @@ SWARM = REPO / "scripts" / "swarm"
 
 
 def _run(args: list[str], run_dir: Path) -> dict:
-    """One `scripts/swarm run`, its output passed through; returns its summary."""
+    """One `scripts/swarm run`, its output passed through; returns its summary.
+
+    Ctrl-C (or SIGTERM to this process) is passed to the run, which stops its swarm cleanly;
+    then the whole campaign stops.
+    """
     print(f"\n=== scripts/swarm run {' '.join(args)}", flush=True)
-    code = subprocess.call([sys.executable, str(SWARM), "run", *args, "--run-dir", str(run_dir)])
+    child = subprocess.Popen([sys.executable, str(SWARM), "run", *args, "--run-dir",
+                              str(run_dir)])
+    stopped: list[int] = []
+
+    def forward(signum: int, _frame: object) -> None:
+        stopped.append(signum)
+        if child.poll() is None:
+            child.send_signal(signal.SIGINT)
+
+    previous = {sig: signal.signal(sig, forward) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        code = child.wait()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if stopped or code == 130:
+        raise SystemExit(f"swarm: stopped; the interrupted run is in {run_dir}")
     summary_path = run_dir / "summary.json"
     if code != 0 or not summary_path.exists():
         raise SystemExit(f"swarm: the run in {run_dir} failed (exit {code})")

@@ -293,7 +293,10 @@ def run(options: RunOptions) -> int:
                      f"{launched - started:.1f} s; waiting for discovery")
         # Restart a robot only when discovery has stalled without it: while others are still
         # being found, a restart only adds to the traffic.
+        # Discovery of N participants through one server takes about N/2 s on 2 cores
+        # (docs/bench/discovery.md), and the count may sit still for long stretches of it.
         stall_limit = 20.0
+        discovery_stall_limit = max(stall_limit, 0.8 * len(robot_names))
         discovered_count, progress_at = -1, time.monotonic()
         while not stop.event.is_set():
             supervisor.spin_once(0.1)
@@ -320,8 +323,10 @@ def run(options: RunOptions) -> int:
             if int(status.get("discovered", 0)) != discovered_count:
                 discovered_count, progress_at = int(status.get("discovered", 0)), now
             stuck = []
-            if phase == "discovery" and now - progress_at > stall_limit:
-                stuck = [m for m in status.get("missing", "").split() if m]
+            if phase == "discovery" and now - progress_at > discovery_stall_limit:
+                # A few at a time: restarting every missing robot at once restarts discovery.
+                missing = [m for m in status.get("missing", "").split() if m]
+                stuck = missing[:max(1, len(robot_names) // 10)]
                 progress_at = now
             elif phase == "running":
                 stuck = [m for m in status.get("unresponsive", "").split() if m
@@ -397,7 +402,9 @@ def run(options: RunOptions) -> int:
         f"  {run_dir / 'summary.json'}\n  {run_dir / 'final.png'}\n  {run_dir / 'bag'}")
     if unclean:
         progress.say(f"  processes that needed more than SIGINT: {json.dumps(unclean)}")
-    return code
+    # Interrupted: what was recorded is summarised above, but a caller must not take the run
+    # for a finished one.
+    return 130 if stop.event.is_set() else code
 
 
 def options_from_args(args) -> RunOptions:

@@ -164,10 +164,15 @@ def write_profiles(profile_dir: Path, domain_id: int, server_port: int | None = 
 def environment(config: DdsConfig, role: str, base: dict[str, str] | None = None) -> dict[str, str]:
     """The environment a swarm process of ``role`` must run with.
 
-    Clients also get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` as a second fence (it only
-    removes multicast locators). The server cannot have it: rmw_fastrtps then adds a default
-    unicast locator beside the server's fixed one and Fast DDS refuses to start the server
-    ("wasn't able to allocate the specified listening port"); its profile already confines it.
+    Every role runs with ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``: the profile alone
+    confines it. With LOCALHOST, rmw_fastrtps replaces the profile's transports with its own
+    loopback UDP *plus a shared-memory transport* (measured: ``dds.shm.*`` threads and
+    ``/dev/shm/fastrtps_*`` files). A robot killed with SIGKILL then leaves a locked
+    shared-memory port behind, and every participant that writes to it blocks in
+    ``SharedMemManager::Port::regenerate_port`` (seen as whole groups of robots falling silent
+    after a restart, and an orchestrator hanging at exit). The server could not have LOCALHOST
+    anyway: rmw_fastrtps then adds a default unicast locator beside the server's fixed one and
+    Fast DDS refuses to start it ("wasn't able to allocate the specified listening port").
     """
     env = dict(os.environ if base is None else base)
     for name in _CONFLICTING:
@@ -175,7 +180,7 @@ def environment(config: DdsConfig, role: str, base: dict[str, str] | None = None
     env["ROS_DOMAIN_ID"] = str(config.domain_id)
     env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
     env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config.profile(role))
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT" if role == "server" else "LOCALHOST"
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     return env
 
 
@@ -187,7 +192,7 @@ def shell_exports(config: DdsConfig) -> str:
 export ROS_DOMAIN_ID={config.domain_id}
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export FASTRTPS_DEFAULT_PROFILES_FILE={config.profile('super_client')}
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT   # the profile confines DDS to 127.0.0.1
 unset {' '.join(_CONFLICTING)}
 ros2 daemon stop >/dev/null 2>&1 || true
 """

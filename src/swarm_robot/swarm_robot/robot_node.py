@@ -72,6 +72,7 @@ class RobotNode(Node):
         self._borders: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._detections: dict[int, np.ndarray] = {}
         self._last_stamp = -1
+        self._last_answer: tuple[bytes, bytes] | None = None  # (cmd_vel, neighbours) of it
         self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
         self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
         self.create_subscription(PoseArray, names.BORDER, self.on_border, qos.LOCKSTEP_QOS,
@@ -112,14 +113,22 @@ class RobotNode(Node):
             return
         feet, tangents = self._borders.pop(stamp_ns)
         detections = self._detections.pop(stamp_ns)
-        if stamp_ns <= self._last_stamp:
-            return  # a repeat or an old step: its answer is long gone
+        if stamp_ns == self._last_stamp and self._last_answer is not None:
+            # The world sent this step again: our answer was lost (its reader matched ours
+            # after we published). Send the same answer; the law must not run twice.
+            for publisher, message in zip((self.cmd_pub, self.report_pub), self._last_answer):
+                publisher.publish(message)
+            return
+        if stamp_ns < self._last_stamp:
+            return  # an old step: its answer is long gone
         self._last_stamp = stamp_ns
         result = self.core.step(stamp_ns, detections, feet, tangents)
-        self.cmd_pub.publish(convert.encode_twist(result.u, result.omega))
         chosen = [p for p in (result.s1, result.s2) if p is not None]
-        self.report_pub.publish(convert.encode_pose_array(
-            stamp_ns, self.frame, np.array(chosen).reshape(-1, 2)))
+        self._last_answer = (convert.encode_twist(result.u, result.omega),
+                             convert.encode_pose_array(stamp_ns, self.frame,
+                                                       np.array(chosen).reshape(-1, 2)))
+        self.cmd_pub.publish(self._last_answer[0])
+        self.report_pub.publish(self._last_answer[1])
         self._prune()
 
     def _prune(self) -> None:

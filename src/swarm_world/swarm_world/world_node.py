@@ -51,6 +51,7 @@ class WorldSettings:
     lockstep: bool
     step_deadline: float
     join_deadline: float
+    resend_period: float
     failure_timeout: float
     realtime_factor: float
     bag_path: str
@@ -85,6 +86,8 @@ _PARAMETERS = (
     ("step_deadline", 2.0, "longest wait for all answers to a step, wall s", (0.01, 600.0)),
     ("join_deadline", 30.0, "wait this long (wall s) for a robot's first answer",
      (0.1, 3600.0)),
+    ("resend_period", 1.0, "send a step's readings again to a robot silent this long, wall s",
+     (0.01, 600.0)),
     ("failure_timeout", 5.0, "a robot silent this long (wall s) after a deadline has failed",
      (0.1, 3600.0)),
     ("realtime_factor", 1.0, "free-running mode: sim seconds per wall second", (0.01, 100.0)),
@@ -176,6 +179,8 @@ class WorldNode(Node):
         self.scenario = scenario
         self.world = World(scenario)
         self.barrier = StepBarrier(self.settings.step_deadline, self.settings.failure_timeout)
+        self._step_messages: dict[str, tuple] = {}  # robot -> (publisher, message) of this step
+        self._resent_at = 0.0
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.clock_pub = self.create_publisher(ClockMsg, names.CLOCK_TOPIC, qos.CLOCK_QOS)
@@ -307,6 +312,14 @@ class WorldNode(Node):
                 f"step {self.world.step}: deadline {now - self.barrier.opened_at:.1f} s passed "
                 f"without {', '.join(late)}")
             self.end_step()
+        elif now - max(self.barrier.opened_at, self._resent_at) >= self.settings.resend_period:
+            # Matching is not symmetric: a robot's reader may match the world's writer after
+            # the step was published, or the world's reader the robot's after it answered. The
+            # same readings again make it answer (again: it repeats, it does not step twice).
+            self._resent_at = now
+            for name in self.barrier.waiting_for():
+                for publisher, message in self._step_messages.get(name, ()):
+                    publisher.publish(message)
         for robot in self.barrier.failed(now):
             if robot in self.answered or robot in self.doomed:
                 self.fail_robot(robot, "killed" if robot in self.doomed else "silent")
@@ -322,6 +335,8 @@ class WorldNode(Node):
         self.clock_pub.publish(clock)
         self.record(names.CLOCK_TOPIC, clock)
         readings = world.sense()
+        self._step_messages = {}
+        self._resent_at = 0.0
         for name, reading in readings.items():
             link = self.links[name]
             border = convert.encode_pose_array(stamp_ns, link.frame, reading.border_feet,
@@ -329,6 +344,7 @@ class WorldNode(Node):
             detections = convert.encode_pose_array(stamp_ns, link.frame, reading.detections)
             link.border.publish(border)
             link.detections.publish(detections)
+            self._step_messages[name] = ((link.border, border), (link.detections, detections))
             if self.settings.record_detections:
                 self.record(link.topics[names.BORDER], border)
                 self.record(link.topics[names.DETECTIONS], detections)
@@ -372,8 +388,8 @@ class WorldNode(Node):
             self.get_logger().warning(str(error), throttle_duration_sec=5.0)
             return
         self.world.set_command(link.name, u, omega)
-        self.barrier.command(link.name, self.now_wall())
-        self.record(link.topics[names.CMD_VEL], data)
+        if self.barrier.command(link.name, self.now_wall()):
+            self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is not recorded
 
     def on_report(self, link: _RobotLink, data: bytes) -> None:
         try:
@@ -381,9 +397,10 @@ class WorldNode(Node):
         except MessageError as error:
             self.get_logger().warning(str(error), throttle_duration_sec=5.0)
             return
-        if self.settings.record_detections:
-            self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
         answers = self.barrier.report(link.name, report.stamp_ns, self.now_wall())
+        if self.settings.record_detections and answers:
+            # Only the answer that counted: not a repeat, not one that came after its step.
+            self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
         if answers:
             self.answered.add(link.name)
         if answers and self.phase == "running" and self.barrier.complete():

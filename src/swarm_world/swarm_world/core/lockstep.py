@@ -62,18 +62,22 @@ class StepBarrier:
         self._suspects.pop(robot, None)
         self._heard.pop(robot, None)
 
-    def command(self, robot: str, now: float) -> None:
-        """A command arrived from ``robot`` (it answers the open step if none did yet)."""
-        answer = self._answers.get(robot)
-        if answer is not None:
-            answer.command = True
+    def command(self, robot: str, now: float) -> bool:
+        """A command arrived from ``robot``; False if it repeats one it sent for the open step
+        (a robot answers a resent step again)."""
         self._heard[robot] = now
+        answer = self._answers.get(robot)
+        if answer is None:
+            return True
+        repeat = answer.command
+        answer.command = True
+        return not repeat
 
     def report(self, robot: str, stamp_ns: int, now: float) -> bool:
-        """A neighbours report arrived; True if it answers the open step."""
+        """A neighbours report arrived; True if it answers the open step (the first time)."""
         self._heard[robot] = now
         answer = self._answers.get(robot)
-        if answer is None or stamp_ns != self.stamp_ns:
+        if answer is None or stamp_ns != self.stamp_ns or answer.report:
             return False
         answer.report = True
         self._suspects.pop(robot, None)

@@ -70,12 +70,20 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     distance = np.hypot(gaps[..., 0], gaps[..., 1])
     seen = distance < radius
     seen[np.arange(poses.shape[0]), np.arange(poses.shape[0])] = False
-    detections = []
-    for index in range(poses.shape[0]):
-        body_xy = to_body(poses, index, bodies[seen[index]])
-        noisy = _noisy_polar(body_xy, noise, rng)
-        detections.append(noisy[rng.permutation(noisy.shape[0])])
-    return detections
+    count = poses.shape[0]
+    if count == 0:
+        return []
+    # Everything at once (the per-robot loop cost ~20 ms a step at 100 robots): each pair in
+    # the observer's body frame, noise for the pairs in range, then a shuffle within each
+    # observer's readings (random keys, sorted per observer) so order leaks no identity.
+    cos, sin = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    body_x = cos * gaps[..., 0] + sin * gaps[..., 1]
+    body_y = -sin * gaps[..., 0] + cos * gaps[..., 1]
+    observer, target = np.nonzero(seen)
+    noisy = _noisy_polar(np.column_stack((body_x[observer, target], body_y[observer, target])),
+                         noise, rng)
+    noisy = noisy[np.lexsort((rng.random(observer.size), observer))]
+    return np.split(noisy, np.cumsum(np.bincount(observer, minlength=count))[:-1])
 
 
 def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise: NoiseModel,
@@ -87,12 +95,18 @@ def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise:
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     near = free_space.nearest_border(poses[:, :2], within=radius)
-    readings = []
-    for index in range(poses.shape[0]):
-        rows = near.robot == index
-        body_xy = to_body(poses, index, near.points[rows])
-        noisy = _noisy_polar(body_xy, noise, rng)
-        tangents = wrap_angle(near.tangents[rows] - poses[index, 2]
-                              + noise.bearing * rng.standard_normal(int(rows.sum())))
-        readings.append((noisy, tangents))
-    return readings
+    if poses.shape[0] == 0:
+        return []
+    # Per reading, vectorised; a stable sort by robot keeps each robot's rings in ring order.
+    order = np.argsort(near.robot, kind="stable")
+    robots = np.asarray(near.robot, dtype=int)[order]
+    points = np.asarray(near.points, dtype=float).reshape(-1, 2)[order]
+    relative = points - poses[robots, :2]
+    cos, sin = np.cos(poses[robots, 2]), np.sin(poses[robots, 2])
+    body_xy = np.column_stack((cos * relative[:, 0] + sin * relative[:, 1],
+                               -sin * relative[:, 0] + cos * relative[:, 1]))
+    noisy = _noisy_polar(body_xy, noise, rng)
+    tangents = wrap_angle(np.asarray(near.tangents)[order] - poses[robots, 2]
+                          + noise.bearing * rng.standard_normal(robots.size))
+    splits = np.cumsum(np.bincount(robots, minlength=poses.shape[0]))[:-1]
+    return list(zip(np.split(noisy, splits), np.split(tangents, splits)))
