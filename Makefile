@@ -21,7 +21,7 @@ $(STAMP): requirements.txt $(PACKAGE_FILES)
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) scripts/swarm run
+	$(PY) scripts/swarm run --robots 30
 
 test: $(STAMP)
 	$(PY) -m pytest
