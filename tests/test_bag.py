@@ -326,3 +326,18 @@ def test_errors(tmp_path: Path) -> None:
             bag.add_topic("cmd", "geometry_msgs/msg/Twist")
     info = yaml.safe_load((tmp_path / "empty_ok" / "metadata.yaml").read_text())
     assert info["rosbag2_bagfile_information"]["message_count"] == 0
+
+
+def test_an_unfinished_bag_is_one_readable_error(tmp_path) -> None:
+    from swarm_cli import bagread
+
+    folder = tmp_path / "bag"
+    writer = BagWriter(folder)
+    writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", QoSDescription())
+    writer.write("/clock", 1, b"\x00\x01\x00\x00" + bytes(8))
+    writer._writer.finish()  # the MCAP finished ...
+    writer._stream.close()
+    mcap = next(folder.glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes()[:-40])  # ... then cut short, as by a kill mid-close
+    with pytest.raises(ValueError, match="incomplete"):
+        list(bagread.frames(folder))

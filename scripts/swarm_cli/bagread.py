@@ -39,8 +39,17 @@ def mcap_path(bag: Path) -> Path:
     return files[0]
 
 
+_MAGIC = b"\x89MCAP0\r\n"
+
+
 def _messages(bag: Path, topics: list[str]) -> Iterator[tuple[str, int, bytes]]:
-    with mcap_path(bag).open("rb") as stream:
+    path = mcap_path(bag)
+    with path.open("rb") as stream:
+        stream.seek(max(0, path.stat().st_size - len(_MAGIC)))
+        if stream.read() != _MAGIC:
+            raise ValueError(f"{path} is incomplete (no MCAP footer: its writer did not finish); "
+                             "`mcap recover` can salvage its messages")
+        stream.seek(0)
         reader = make_reader(stream)
         for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
             yield channel.topic, message.log_time, message.data

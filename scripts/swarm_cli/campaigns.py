@@ -92,6 +92,12 @@ def results(scenarios: list[str], laws: list[str], max_time: float, docs: Path,
             if (run_dir / "summary.json").exists():
                 summary = json.loads((run_dir / "summary.json").read_text())
             else:
+                if run_dir.exists():
+                    # An interrupted or failed run: keep it for inspection, run again.
+                    aside = run_dir.with_name(f"{run_dir.name}-incomplete-"
+                                              f"{datetime.datetime.now():%H%M%S}")
+                    run_dir.rename(aside)
+                    print(f"{run_dir} has no summary; moved to {aside}", flush=True)
                 summary = _run(["--scenario", scenario, "--law", law, "--max-time",
                                 str(max_time)], run_dir)
             shutil.copy(run_dir / "final.png", images / f"{scenario}-{law}.png")
@@ -107,6 +113,19 @@ def _fmt(value, digits: int = 2) -> str:
     if isinstance(value, float):
         return f"{value:.{digits}f}"
     return str(value)
+
+
+# Issue 3's targets for the default law at full size, as checks on a run's final metrics.
+_TARGETS = (
+    ("within ±5% ≥ 95%", lambda m: m["within5"] >= 0.95),
+    ("coordination ≥ 5.0", lambda m: m["coordination_mean"] >= 5.0),
+    ("no holes", lambda m: m["holes"] == 0),
+    ("one component", lambda m: m["components"] == 1),
+    ("no contacts", lambda m: m.get("contacts", 0) == 0),
+    ("min distance ≥ 0.8 d_u", lambda m: m["min_distance"] >= 0.8),
+    ("wall row 0.866 ± 0.05", lambda m: m["wall_row_mean"] is not None
+     and abs(m["wall_row_mean"] - 0.866) <= 0.05),
+)
 
 
 def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
@@ -135,6 +154,14 @@ def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
             f"{_fmt(m['min_distance_run'])} | {_fmt(m['wall_row_mean'], 3)} | "
             f"{_fmt(m['wall_row_share_ok'])} | {world.get('steps_per_second', '—')} | "
             f"{_fmt(summary.get('wall_time'), 0)} |")
+    lines += ["", "## Against the targets of the default law", "",
+              "Each target of issue 3, checked on each run (✓ met, ✗ not met):", "",
+              "| scenario | law | " + " | ".join(name for name, _ in _TARGETS) + " |",
+              "|---|---|" + "---|" * len(_TARGETS)]
+    for scenario, law, summary in rows:
+        m = summary["metrics"]
+        lines.append(f"| {scenario} | {law} | " + " | ".join(
+            "✓" if check(m) else "✗" for _, check in _TARGETS) + " |")
     lines += ["", "Coordination histograms (robots with 0, 1, ... 8+ neighbours within 1.15 d_u):",
               ""]
     for scenario, law, summary in rows:

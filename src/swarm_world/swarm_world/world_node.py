@@ -13,6 +13,7 @@ environment must come from ``swarm_msgs_py.dds``.
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -24,10 +25,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, Twist
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import MarkerArray
@@ -473,11 +475,12 @@ class WorldNode(Node):
         self.record(names.CLOCK_TOPIC, clock)
         self.publish_truth()
         self.publish_markers()
-        self.publish_status()
         self.get_logger().info(
             f"finished ({self.finish_reason}) at t = {self.world.time:.1f} s, step "
             f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
+        # The bag first: "finished" tells the orchestrator it may stop us.
         self.close_bag()
+        self.publish_status()
 
     def steps_per_second(self) -> float:
         window = self._rate_window
@@ -578,12 +581,21 @@ class WorldNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
+    # Our own SIGINT/SIGTERM handling, not rclpy's: a signal only asks the loop to stop, so that
+    # it can never land inside the bag's finish (a truncated MCAP, seen once when a Ctrl-C
+    # raced the close), however many signals arrive.
+    stop_requested: list[int] = []
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop_requested.append(signum))
     node = None
     code = 0
     try:
         node = WorldNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop_requested and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ScenarioError, ValueError) as error:
