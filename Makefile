@@ -10,7 +10,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -name setup.py -o -name package.xml)
 .PHONY: demo test lint bench clean-runs help
 
 help:
-	@echo "make demo   run the default scenario (30 robots on a flat wall) and leave a run folder"
+	@echo "make demo   run the default scenario (flat wall) with 30 robots and leave a run folder"
 	@echo "make test   run the test suite"
 	@echo "make lint   ruff over the whole tree"
 

@@ -294,7 +294,7 @@ def run(options: RunOptions) -> int:
         # Restart a robot only when discovery has stalled without it: while others are still
         # being found, a restart only adds to the traffic.
         # Discovery of N participants through one server takes about N/2 s on 2 cores
-        # (docs/bench/discovery.md), and the count may sit still for long stretches of it.
+        # (docs/dds.md), and the count may sit still for long stretches of it.
         stall_limit = 20.0
         discovery_stall_limit = max(stall_limit, 0.8 * len(robot_names))
         discovered_count, progress_at = -1, time.monotonic()

@@ -5,7 +5,7 @@ allowed here. ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` alone finds only 32 pr
 (rmw_fastrtps probes ``maxInitialPeersRange`` = 32 participant ports). Simple discovery with a
 wider unicast range works, but every participant then pings every port: 22% of two cores idle
 with 120 robots, measured. A Fast DDS discovery server on 127.0.0.1 costs ~1.5% idle and found
-120 of 120 processes in our measurements (``scripts/bench_discovery.py``).
+120 of 120 processes in our measurements (``docs/dds.md``).
 
 What the profiles pin down:
 
