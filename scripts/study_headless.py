@@ -27,9 +27,8 @@ from scipy.spatial import cKDTree
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from swarm_cli import headless  # noqa: E402
-from swarm_world.core.scenario import Sensing, load_scenario  # noqa: E402
-
-SCENARIOS = Path(__file__).resolve().parent.parent / "ros2_ws" / "scenarios"
+from swarm_cli.run import resolve_scenario  # noqa: E402
+from swarm_world.core.scenario import Scenario, Sensing, load_scenario  # noqa: E402
 
 
 def _seeds(text: str) -> list[int]:
@@ -53,6 +52,17 @@ def _value(text: str) -> object:
         except ValueError:
             pass
     return text
+
+
+def robot_overrides(items: list[str]) -> dict:
+    """``-r PARAM=VALUE`` items as RobotParams overrides."""
+    return {k: _value(v) for k, v in (item.split("=", 1) for item in items)}
+
+
+def study_scenario(name: str, seed: int, robots: int = 0) -> Scenario:
+    """A scenario by name or path (as `scripts/swarm run` takes it), with seed and robot count."""
+    scenario = load_scenario(resolve_scenario(name))
+    return scenario.with_overrides(seed=seed, **({"robots": robots} if robots else {}))
 
 
 def bond_stats(xy: np.ndarray, spacing: float) -> tuple[float, float]:
@@ -87,13 +97,10 @@ def _summary(m: dict) -> str:
 
 def run_seed(args: argparse.Namespace, seed: int, overrides: dict) -> dict:
     """One run; returns the final metrics plus convergence and stillness figures."""
-    scenario = load_scenario(SCENARIOS / f"{args.scenario}.yaml")
-    changes: dict = dict(seed=seed)
-    if args.robots:
-        changes["robots"] = args.robots
+    scenario = study_scenario(args.scenario, seed, args.robots)
     if args.noise is not None:
-        changes["sensing"] = Sensing(scenario.sensing.radius, args.noise, args.bearing_noise)
-    scenario = scenario.with_overrides(**changes)
+        scenario = scenario.with_overrides(
+            sensing=Sensing(scenario.sensing.radius, args.noise, args.bearing_noise))
     state = headless.start(scenario, overrides)
     began = time.perf_counter()
     first95 = None
@@ -141,7 +148,7 @@ def main() -> int:
     parser.add_argument("--json", default="", help="append per-seed results to this file")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
-    overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in args.r)}
+    overrides = robot_overrides(args.r)
     results = []
     for seed in _seeds(args.seeds):
         m = run_seed(args, seed, overrides)

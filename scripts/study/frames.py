@@ -21,10 +21,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import SCENARIOS, _value  # noqa: E402
+from study_headless import robot_overrides, study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
-from swarm_world.core.scenario import load_scenario  # noqa: E402
 
 
 def draw(ax, xy: np.ndarray, scenario, title: str, modes: list[str] | None = None) -> None:
@@ -55,14 +54,12 @@ def main() -> int:
     parser.add_argument("--poses", nargs="*", default=[])
     parser.add_argument("--out", default="/tmp/frames.png")
     args = parser.parse_args()
-    scenario = load_scenario(SCENARIOS / f"{args.scenario}.yaml")
-    changes = dict(seed=args.seed) | ({"robots": args.robots} if args.robots else {})
-    scenario = scenario.with_overrides(**changes)
+    scenario = study_scenario(args.scenario, args.seed, args.robots)
     frames = []
     if args.poses:
         frames = [(np.load(p)[:, :2], Path(p).stem, None) for p in args.poses]
     else:
-        overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in args.r)}
+        overrides = robot_overrides(args.r)
         state = headless.start(scenario, overrides)
         frames.append((state.poses[:, :2].copy(), "step 0", None))
         for _ in range(args.steps):

@@ -13,10 +13,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import SCENARIOS, _summary, _value, metrics_of  # noqa: E402
+from study_headless import _summary, metrics_of, robot_overrides, study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
-from swarm_world.core.scenario import load_scenario  # noqa: E402
 
 
 def lattice_patch(rows: int, cols: int, scale: float, rng: np.random.Generator) -> np.ndarray:
@@ -38,10 +37,9 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("-r", action="append", default=[])
     args = parser.parse_args()
-    overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in args.r)}
+    overrides = robot_overrides(args.r)
     poses = lattice_patch(args.rows, args.cols, args.scale, np.random.default_rng(args.seed))
-    scenario = load_scenario(SCENARIOS / "flat.yaml").with_overrides(
-        robots=len(poses), seed=args.seed)
+    scenario = study_scenario("flat", args.seed, len(poses))
     state = headless.start(scenario, overrides, poses=poses)
     for _ in range(args.steps):
         state.advance()

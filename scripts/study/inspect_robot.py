@@ -17,11 +17,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import SCENARIOS, _value  # noqa: E402
+from study_headless import robot_overrides, study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
 from swarm_robot.core import lattice_law as law_module  # noqa: E402
-from swarm_world.core.scenario import load_scenario  # noqa: E402
 
 
 def main() -> int:
@@ -33,10 +32,8 @@ def main() -> int:
     parser.add_argument("--near", type=float, nargs=2, action="append", required=True)
     parser.add_argument("-r", action="append", default=[])
     args = parser.parse_args()
-    scenario = load_scenario(SCENARIOS / f"{args.scenario}.yaml")
-    changes = dict(seed=args.seed) | ({"robots": args.robots} if args.robots else {})
-    scenario = scenario.with_overrides(**changes)
-    overrides = {k: _value(v) for k, v in (item.split("=", 1) for item in args.r)}
+    scenario = study_scenario(args.scenario, args.seed, args.robots)
+    overrides = robot_overrides(args.r)
     state = headless.start(scenario, overrides)
     for _ in range(args.steps):
         state.advance()

@@ -72,7 +72,10 @@ class RobotNode(Node):
         self._borders: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._detections: dict[int, np.ndarray] = {}
         self._last_stamp = -1
-        self._last_answer: tuple[bytes, bytes] | None = None  # (cmd_vel, neighbours) of it
+        self._last_answer: tuple[bytes, bytes] = (b"", b"")  # (cmd_vel, neighbours) of it
+        # Topic names as they appear in error lines, built once rather than per message.
+        self._labels = {topic: f"{self.get_namespace()}/{topic}"
+                        for topic in (names.BORDER, names.DETECTIONS)}
         self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
         self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
         self.create_subscription(PoseArray, names.BORDER, self.on_border, qos.LOCKSTEP_QOS,
@@ -82,30 +85,29 @@ class RobotNode(Node):
         self.get_logger().info(f"{self.robot} up: law {self.params.law}, "
                                f"{'filtered' if self.params.filtered else 'raw'} readings")
 
-    def _decode(self, data: bytes, topic: str):
-        reading = convert.decode_pose_array(data, f"{self.get_namespace()}/{topic}")
-        validate.require_frame(reading, self.frame, f"{self.get_namespace()}/{topic}")
-        validate.require_within(reading.xy, self.params.sensing_radius,
-                                f"{self.get_namespace()}/{topic}")
+    def _read(self, data: bytes, topic: str):
+        """Decode and check one reading; None (and one throttled error line) if it is bad."""
+        label = self._labels[topic]
+        try:
+            reading = convert.decode_pose_array(data, label)
+            validate.require_frame(reading, self.frame, label)
+            validate.require_within(reading.xy, self.params.sensing_radius, label)
+        except MessageError as error:
+            self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            return None
         return reading
 
     def on_border(self, data: bytes) -> None:
-        try:
-            reading = self._decode(data, names.BORDER)
-        except MessageError as error:
-            self.get_logger().error(str(error), throttle_duration_sec=5.0)
-            return
-        self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
-        self._try_step(reading.stamp_ns)
+        reading = self._read(data, names.BORDER)
+        if reading is not None:
+            self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
+            self._try_step(reading.stamp_ns)
 
     def on_detections(self, data: bytes) -> None:
-        try:
-            reading = self._decode(data, names.DETECTIONS)
-        except MessageError as error:
-            self.get_logger().error(str(error), throttle_duration_sec=5.0)
-            return
-        self._detections[reading.stamp_ns] = reading.xy.copy()
-        self._try_step(reading.stamp_ns)
+        reading = self._read(data, names.DETECTIONS)
+        if reading is not None:
+            self._detections[reading.stamp_ns] = reading.xy.copy()
+            self._try_step(reading.stamp_ns)
 
     def _try_step(self, stamp_ns: int) -> None:
         if stamp_ns not in self._borders or stamp_ns not in self._detections:
@@ -113,20 +115,17 @@ class RobotNode(Node):
             return
         feet, tangents = self._borders.pop(stamp_ns)
         detections = self._detections.pop(stamp_ns)
-        if stamp_ns == self._last_stamp and self._last_answer is not None:
-            # The world sent this step again: our answer was lost (its reader matched ours
-            # after we published). Send the same answer; the law must not run twice.
-            for publisher, message in zip((self.cmd_pub, self.report_pub), self._last_answer):
-                publisher.publish(message)
-            return
         if stamp_ns < self._last_stamp:
             return  # an old step: its answer is long gone
-        self._last_stamp = stamp_ns
-        result = self.core.step(stamp_ns, detections, feet, tangents)
-        chosen = [p for p in (result.s1, result.s2) if p is not None]
-        self._last_answer = (convert.encode_twist(result.u, result.omega),
-                             convert.encode_pose_array(stamp_ns, self.frame,
-                                                       np.array(chosen).reshape(-1, 2)))
+        if stamp_ns > self._last_stamp:
+            self._last_stamp = stamp_ns
+            result = self.core.step(stamp_ns, detections, feet, tangents)
+            chosen = [p for p in (result.s1, result.s2) if p is not None]
+            self._last_answer = (convert.encode_twist(result.u, result.omega),
+                                 convert.encode_pose_array(stamp_ns, self.frame,
+                                                           np.array(chosen).reshape(-1, 2)))
+        # The same stamp again means the world did not get our answer (its reader matched
+        # ours after we published): the same answer again; the law must not run twice.
         self.cmd_pub.publish(self._last_answer[0])
         self.report_pub.publish(self._last_answer[1])
         self._prune()

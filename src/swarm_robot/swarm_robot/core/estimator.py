@@ -181,8 +181,8 @@ class NeighbourTracker:
         """Absorb one step's detections (k, 2), after moving by ``ego``; return the estimates."""
         detections = np.asarray(detections, dtype=float).reshape(-1, 2)
         params = self.params
-        covariances = measurement_covariances(detections, params)
         if not params.filtered:
+            covariances = measurement_covariances(detections, params)
             sigmas = np.sqrt(0.5 * np.trace(covariances, axis1=1, axis2=2))
             return NeighbourEstimate(detections.copy(), sigmas, np.ones(len(detections), int))
         matches, unmatched_tracks, unmatched_detections = [], list(range(len(self))), list(
@@ -204,7 +204,9 @@ class NeighbourTracker:
         if unmatched_detections:
             new = np.asarray(unmatched_detections)
             self._x = np.vstack((self._x, detections[new]))
-            self._P = np.concatenate((self._P, covariances[new]))
+            # A new estimate starts with its reading's own covariance (the only time R is taken
+            # at the reading rather than at a prediction: there is none yet).
+            self._P = np.concatenate((self._P, measurement_covariances(detections[new], params)))
             self._q = np.concatenate((self._q, np.full(new.size, params.process_noise_max)))
             self._nis = np.concatenate((self._nis, np.full(new.size, 2.0)))
             self._misses = np.concatenate((self._misses, np.zeros(new.size, dtype=int)))

@@ -315,6 +315,7 @@ class Survey:
         slack: (K,) that robot's distance to the site, metres (inf if none).
         border: (K,) index of the border a site belongs to (nearer than the clearance), -1 if
             none.
+        distances: (K,) robot to each site, metres.
         visible: (K,) sites near enough for their emptiness to be judged.
         score: (K,) occupied or border neighbours of each site (the robot itself not counted).
     """
@@ -324,6 +325,7 @@ class Survey:
     occupant: np.ndarray
     slack: np.ndarray
     border: np.ndarray
+    distances: np.ndarray
     visible: np.ndarray
     score: np.ndarray
 
@@ -337,8 +339,7 @@ class Survey:
 
     def available(self) -> np.ndarray:
         """(K,) sites the robot may take: valid and empty, or held by a robot further than it."""
-        distance = np.hypot(self.positions[:, 0], self.positions[:, 1])
-        return self.valid & (self.slack > distance)
+        return self.valid & (self.slack > self.distances)
 
 
 def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
@@ -369,7 +370,7 @@ def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
     visible = distances < (params.sensing_radius - params.occupied_radius) * du
     held = np.append((occupant >= 0) | (border >= 0), False)  # index -1: outside the grid
     score = held[GRID_NEIGHBOURS].sum(axis=1)
-    return Survey(own, positions, occupant, slack, border, visible, score)
+    return Survey(own, positions, occupant, slack, border, distances, visible, score)
 
 
 @dataclass(frozen=True)
@@ -385,6 +386,11 @@ class Triangles:
     target: np.ndarray
     pairs: list[tuple[np.ndarray, np.ndarray]]
     members: list[int]
+
+    @property
+    def first_pair(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The (s1, s2) the robot reports: its first triangle's pair, (None, None) if none."""
+        return self.pairs[0] if self.pairs else (None, None)
 
 
 def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[BorderLine],
@@ -459,7 +465,7 @@ class LatticeLaw:
         if mode == "squeezed":
             return self._squeeze(points, borders)
         triangles = triangle_target(site, sites, points, borders, params)
-        s1, s2 = triangles.pairs[0] if triangles.pairs else (None, None)
+        s1, s2 = triangles.first_pair
         if mode != "triangles":
             self._resting = False
             return Decision(triangles.target, s1, s2, mode, hold=True)
@@ -485,7 +491,7 @@ class LatticeLaw:
             self._resting = False
         elif not self._resting and distance < stop:
             self._resting = True
-        s1, s2 = triangles.pairs[0] if triangles.pairs else (None, None)
+        s1, s2 = triangles.first_pair
         details = {"sigma": sigma, "start": start}
         if self._resting:
             return Decision(None, s1, s2, "rest", details=details)
@@ -495,8 +501,9 @@ class LatticeLaw:
         """The grid row of the site to go to, and the rule that chose it."""
         params = self.params
         du = params.spacing
-        available = sites.available() & sites.visible
-        distances = np.hypot(sites.positions[:, 0], sites.positions[:, 1])
+        free = sites.available()
+        available = free & sites.visible
+        distances = sites.distances
         if self._claim is not None:
             self._claim_age += 1
             row = int(np.argmin(np.hypot(*(sites.positions - self._claim).T)))
@@ -507,12 +514,11 @@ class LatticeLaw:
                 self._claim = sites.positions[row].copy()
                 return row, "move"
         score = sites.score
-        if not sites.available()[0]:
+        if not free[0]:
             # Forced: the own site is a nearer robot's (or the border's). The best free site
             # in view, the nearest among equals; for an interstitial deep in the lattice that
             # may be one at the edge of view, not yet known to be empty.
-            candidates = np.flatnonzero(sites.available()
-                                        & (distances < (params.sensing_radius - 0.1) * du))
+            candidates = np.flatnonzero(free & (distances < (params.sensing_radius - 0.1) * du))
             if candidates.size:
                 best = candidates[np.lexsort((distances[candidates], -score[candidates]))[0]]
                 return self._commit(sites, best, "forced")

@@ -93,7 +93,9 @@ class StepBarrier:
                       if not (a.command and a.report) and r not in self._suspects)
 
     def complete(self) -> bool:
-        return not self.waiting_for()
+        # Asked after every report: no list, no sort, stop at the first robot still owed.
+        return all((a.command and a.report) or r in self._suspects
+                   for r, a in self._answers.items())
 
     def expired(self, now: float) -> bool:
         return now - self.opened_at >= self._step_deadline
