@@ -54,3 +54,18 @@ def test_a_repeated_answer_counts_once() -> None:
     assert barrier.waiting_for() == ["robot_1"]
     barrier.open(6, ["robot_0", "robot_1"], now=2.0)
     assert barrier.command("robot_0", 2.1)  # a new step: a new answer
+
+
+def test_awaits_and_reported_follow_the_open_step():
+    barrier = StepBarrier(deadline=1.0, failure_timeout=5.0)
+    barrier.open(100, ["robot_0"], 0.0)
+    assert barrier.awaits("robot_0") and not barrier.awaits("robot_9")
+    assert not barrier.reported("robot_0")
+    assert not barrier.report("robot_0", 99, 0.1)  # an older step's report does not count
+    assert not barrier.reported("robot_0")
+    assert barrier.report("robot_0", 100, 0.2)
+    assert barrier.reported("robot_0") and not barrier.answered("robot_0")
+    barrier.command("robot_0", 0.3)
+    assert barrier.answered("robot_0")
+    barrier.forget("robot_0")
+    assert not barrier.awaits("robot_0")

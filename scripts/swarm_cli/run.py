@@ -109,7 +109,8 @@ def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
                   max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate,
                   law=options.law, filtered=options.filtered)
     # Fail here, with the field's own message, rather than in 100 robot processes.
-    RobotParams(**values)
+    node_only = {"watchdog_timeout"}  # the node's own, not the core's
+    RobotParams(**{k: v for k, v in values.items() if k not in node_only})
     return values
 
 

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseArray, Twist
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -45,6 +47,8 @@ _DESCRIPTIONS = {
 
 # Readings of this many steps may wait for their partner before they are dropped.
 _PENDING_STEPS = 8
+_WATCHDOG_DESCRIPTION = ("stop (publish a zero Twist) after this long without readings from the "
+                         "world, wall s; 0 disables")
 
 
 def declare_robot_parameters(node: Node) -> RobotParams:
@@ -69,6 +73,13 @@ class RobotNode(Node):
         self.frame = names.base_link_frame(self.robot)
         self.params = declare_robot_parameters(self)
         self.core = RobotCore(self.params)
+        self.declare_parameter("watchdog_timeout", 1.0,
+                               ParameterDescriptor(description=_WATCHDOG_DESCRIPTION))
+        self.watchdog_timeout = float(self.get_parameter("watchdog_timeout").value)
+        if self.watchdog_timeout < 0:
+            raise ValueError(f"watchdog_timeout must be >= 0 s, got {self.watchdog_timeout}")
+        self._last_reading_wall: float | None = None  # monotonic s; None until the first
+        self._stopped_by_watchdog = False
         self._borders: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._detections: dict[int, np.ndarray] = {}
         self._last_stamp = -1
@@ -82,6 +93,10 @@ class RobotNode(Node):
                                  raw=True)
         self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
                                  qos.LOCKSTEP_QOS, raw=True)
+        if self.watchdog_timeout > 0:
+            # Wall time, not sim time: when the world is gone, sim time stops too.
+            self.create_timer(min(0.25, self.watchdog_timeout / 4), self._watchdog,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.robot} up: law {self.params.law}, "
                                f"{'filtered' if self.params.filtered else 'raw'} readings")
 
@@ -97,13 +112,33 @@ class RobotNode(Node):
             return None
         return reading
 
+    def _watchdog(self) -> None:
+        """Stop once readings stop: the world died, or this robot's link to it is cut."""
+        if self._last_reading_wall is None or self._stopped_by_watchdog:
+            return
+        silent = time.monotonic() - self._last_reading_wall
+        if silent >= self.watchdog_timeout:
+            self._stopped_by_watchdog = True
+            self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
+            self.get_logger().warning(
+                f"no readings from the world for {silent:.1f} s (world gone or link cut): "
+                f"stopping")
+
+    def _heard_world(self) -> None:
+        self._last_reading_wall = time.monotonic()
+        if self._stopped_by_watchdog:
+            self._stopped_by_watchdog = False
+            self.get_logger().info("readings again: resuming")
+
     def on_border(self, data: bytes) -> None:
+        self._heard_world()
         reading = self._read(data, names.BORDER)
         if reading is not None:
             self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
             self._try_step(reading.stamp_ns)
 
     def on_detections(self, data: bytes) -> None:
+        self._heard_world()
         reading = self._read(data, names.DETECTIONS)
         if reading is not None:
             self._detections[reading.stamp_ns] = reading.xy.copy()

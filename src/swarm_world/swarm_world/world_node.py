@@ -182,6 +182,7 @@ class WorldNode(Node):
         self.world = World(scenario)
         self.barrier = StepBarrier(self.settings.step_deadline, self.settings.failure_timeout)
         self._step_messages: dict[str, tuple] = {}  # robot -> (publisher, message) of this step
+        self._pending_commands: dict[str, tuple[float, float, bytes]] = {}  # robot -> (u, w, raw)
         self._resent_at = 0.0
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -338,6 +339,7 @@ class WorldNode(Node):
         self.record(names.CLOCK_TOPIC, clock)
         readings = world.sense()
         self._step_messages = {}
+        self._pending_commands = {}  # nothing sent before this step can answer it
         self._resent_at = 0.0
         for name, reading in readings.items():
             link = self.links[name]
@@ -389,9 +391,28 @@ class WorldNode(Node):
         except MessageError as error:
             self.get_logger().warning(str(error), throttle_duration_sec=5.0)
             return
+        if not self.settings.lockstep or not self.barrier.awaits(link.name):
+            self.world.set_command(link.name, u, omega)
+            self.barrier.command(link.name, self.now_wall())
+            self.record(link.topics[names.CMD_VEL], data)
+            return
+        # A Twist carries no stamp: in lockstep a command counts once the stamped report that
+        # follows it answers the open step. Until then the latest one waits, so a stray one
+        # (a robot's watchdog stop after a stall) cannot stand in for the step's answer.
+        self._pending_commands[link.name] = (u, omega, data)
+        self._settle_command(link)
+
+    def _settle_command(self, link: _RobotLink) -> None:
+        """Apply and record the pending command of a robot whose report answered the step."""
+        if not self.barrier.reported(link.name) or self.barrier.answered(link.name):
+            return
+        pending = self._pending_commands.pop(link.name, None)
+        if pending is None:
+            return
+        u, omega, data = pending
         self.world.set_command(link.name, u, omega)
-        if self.barrier.command(link.name, self.now_wall()):
-            self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is not recorded
+        self.barrier.command(link.name, self.now_wall())
+        self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is not recorded
 
     def on_report(self, link: _RobotLink, data: bytes) -> None:
         try:
@@ -405,6 +426,7 @@ class WorldNode(Node):
             self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
         if answers:
             self.answered.add(link.name)
+            self._settle_command(link)
         if answers and self.phase == "running" and self.barrier.complete():
             # Nothing else to wait for: step now rather than at the next tick.
             self.end_step()
@@ -532,6 +554,7 @@ class WorldNode(Node):
         keep = self.settings.keep_failed_bodies
         pose = self.world.remove(robot, keep_body=keep)
         self.barrier.forget(robot)
+        self._pending_commands.pop(robot, None)
         self.joined.discard(robot)
         link = self.links.pop(robot, None)
         if link is not None:

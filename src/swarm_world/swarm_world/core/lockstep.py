@@ -83,6 +83,15 @@ class StepBarrier:
         self._suspects.pop(robot, None)
         return True
 
+    def awaits(self, robot: str) -> bool:
+        """True if ``robot`` is one the open step waits for (joined, not forgotten)."""
+        return robot in self._answers
+
+    def reported(self, robot: str) -> bool:
+        """True if ``robot``'s report for the open step is in."""
+        answer = self._answers.get(robot)
+        return answer is not None and answer.report
+
     def answered(self, robot: str) -> bool:
         answer = self._answers.get(robot)
         return answer is not None and answer.command and answer.report
