@@ -10,9 +10,15 @@ from swarm_cli import procs
 
 
 def _run(args: argparse.Namespace) -> int:
-    from swarm_cli.run import options_from_args, run
+    from swarm_cli.run import OptionError, options_from_args, run
+    from swarm_world.core.scenario import ScenarioError
 
-    return run(options_from_args(args))
+    try:
+        return run(options_from_args(args))
+    except (ScenarioError, OptionError) as error:
+        # One line, no traceback, and nothing was started (everything is checked first).
+        print(f"swarm run: {error}", file=sys.stderr)
+        return 2
 
 
 def _clean(args: argparse.Namespace) -> int:

@@ -28,7 +28,8 @@ from swarm_cli.schedule import FaultSchedule
 from swarm_cli.supervisor import Supervisor
 from swarm_msgs_py import dds, names
 from swarm_robot.core.robot import RobotParams
-from swarm_world.core.scenario import Scenario, Sensing, load_scenario
+from swarm_world.core.scenario import Scenario, ScenarioError, Sensing, load_scenario
+from swarm_world.core.world import World
 
 REPO = Path(__file__).resolve().parents[2]
 WORKSPACE = REPO / "ros2_ws"
@@ -37,15 +38,20 @@ PARAMS = WORKSPACE / "params"
 RUNS = WORKSPACE / "runs"
 
 
+class OptionError(ValueError):
+    """A command-line option that cannot be used: one line, exit 2, nothing started."""
+
+
 def resolve_scenario(name_or_path: str) -> Path:
-    """A scenario name (``flat``) or a path to a scenario YAML."""
+    """A scenario name (``flat``) or a path to a scenario YAML or JSON file."""
     path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml") or path.exists():
+    if path.suffix in (".yaml", ".yml", ".json") or path.exists() or "/" in name_or_path:
         return path
     candidate = SCENARIOS / f"{name_or_path}.yaml"
     if not candidate.exists():
         known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.yaml")))
-        raise SystemExit(f"swarm: no scenario {name_or_path!r} (known: {known})")
+        raise ScenarioError(f"scenario {name_or_path}: no such file or shipped scenario "
+                            f"(shipped: {known})")
     return candidate
 
 
@@ -77,7 +83,28 @@ class RunOptions:
     keep_bodies: bool | None = None
 
 
+def check_options(options: RunOptions) -> None:
+    """Every flag that the scenario does not check, before anything is started."""
+    positive = {"--step-deadline": options.step_deadline, "--max-wall-time":
+                options.max_wall_time}
+    for flag, value in positive.items():
+        if not (value > 0 and value < float("inf")):
+            raise OptionError(f"{flag}: must be > 0 s, got {value:g}")
+    if options.domain_id is not None and not 0 <= options.domain_id <= 101:
+        raise OptionError(f"--domain-id: must be in 0..101, got {options.domain_id}")
+    if options.discovery_port is not None and not 1024 <= options.discovery_port <= 65535:
+        raise OptionError(f"--discovery-port: must be in 1024..65535, got "
+                          f"{options.discovery_port}")
+    if options.noise is not None and not 0 <= options.noise < float("inf"):
+        raise OptionError(f"--noise: must be >= 0, got {options.noise:g}")
+    if options.seed is not None and options.seed < 0:
+        raise OptionError(f"--seed: must be >= 0, got {options.seed}")
+    if not -20 <= options.robot_niceness <= 19:
+        raise OptionError(f"robot niceness must be in -20..19, got {options.robot_niceness}")
+
+
 def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
+    check_options(options)
     path = resolve_scenario(options.scenario)
     scenario = load_scenario(path)
     overrides: dict = {}
@@ -96,7 +123,14 @@ def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
         asked["keep_bodies"] = options.keep_bodies
     if asked:
         overrides["faults"] = dataclasses.replace(scenario.faults, **asked)
-    return path, scenario.with_overrides(**overrides) if overrides else scenario
+    scenario = scenario.with_overrides(**overrides) if overrides else scenario
+    # The world draws the initial spread exactly so (same seed): if it cannot, say it now
+    # rather than from a world process among a hundred started robots.
+    try:
+        World(scenario)
+    except ValueError as error:
+        raise ScenarioError(f"scenario {path.name}: placement.region: {error}") from None
+    return path, scenario
 
 
 def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
@@ -220,6 +254,10 @@ def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) ->
 def run(options: RunOptions) -> int:
     """The whole run; returns the process exit code (0 on a finished or requested stop)."""
     scenario_path, scenario = load_run_scenario(options)
+    try:
+        robot_values = robot_parameters(scenario, options)
+    except ValueError as error:
+        raise OptionError(f"robot parameters: {error}") from None
     started = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
@@ -235,8 +273,7 @@ def run(options: RunOptions) -> int:
     domain = options.domain_id if options.domain_id is not None else random.randint(1, 101)
     config = dds.write_profiles(run_dir / "dds", domain, options.discovery_port)
     (run_dir / "ros2_env.sh").write_text(dds.shell_exports(config))
-    robot_params = _write_params(run_dir / "params" / "robot.yaml", "/**",
-                                 robot_parameters(scenario, options))
+    robot_params = _write_params(run_dir / "params" / "robot.yaml", "/**", robot_values)
     world_params = _write_params(run_dir / "params" / "world.yaml", "world",
                                  world_parameters(scenario_path, scenario, options,
                                                   run_dir / "bag"))

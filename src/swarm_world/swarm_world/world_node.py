@@ -25,6 +25,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, Twist
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -621,9 +622,9 @@ def main(argv: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ScenarioError, ValueError) as error:
+    except (ScenarioError, ValueError, ParameterException) as error:
         # One readable line for a bad scenario or parameter; nothing to clean up yet.
-        print(f"world: {error}", file=sys.stderr)
+        print(f"world: {' '.join(str(error).split())}", file=sys.stderr)
         code = 2
     finally:
         if node is not None:

@@ -148,46 +148,78 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     context = _Context(path.name)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ScenarioError(f"scenario {path}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario {path}: is a folder, not a scenario file") from None
+    except OSError as error:
+        raise ScenarioError(f"scenario {path}: cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario {path.name}: not a text file (YAML or JSON "
+                            "expected)") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
-        raise ScenarioError(f"scenario {path.name}: {where}not valid YAML") from None
+        raise ScenarioError(f"scenario {path.name}: {where}not valid YAML or JSON") from None
     if not isinstance(raw, dict):
-        raise context.fail("<top>", f"must be a mapping, got {type(raw).__name__}")
+        raise context.fail("<top>", f"must be a mapping of the keys in docs/scenarios.md, "
+                           f"got {_describe(raw)}")
     return scenario_from_dict(raw, source=path.name, default_name=path.stem)
 
 
 _TOP_KEYS = {"name", "description", "robots", "seed", "spacing", "free_space", "placement",
              "entry", "sensing", "robot", "time", "faults"}
+_SECTION_KEYS = {
+    "placement": {"region", "origin", "density", "min_separation"},
+    "sensing": {"radius", "range_noise", "bearing_noise"},
+    "robot": {"radius", "max_speed", "max_turn_rate"},
+    "time": {"dt", "max_time"},
+}
+
+
+def _describe(value: Any) -> str:
+    """A value as an error line shows it: short, on one line."""
+    text = repr(value) if not isinstance(value, (dict, list)) else \
+        f"{type(value).__name__} {str(value)[:60]}"
+    return text.replace("\n", " ")
+
+
+def _unknown(raw: dict[str, Any], allowed: set[str], prefix: str, context: _Context) -> None:
+    unknown = sorted(str(k) for k in set(raw) - allowed)
+    if unknown:
+        raise context.fail(prefix + unknown[0],
+                           f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
 def scenario_from_dict(raw: dict[str, Any], source: str = "<dict>",
                        default_name: str = "scenario") -> Scenario:
     """Build a validated :class:`Scenario` from a parsed YAML mapping."""
     context = _Context(source)
-    unknown = sorted(set(raw) - _TOP_KEYS)
-    if unknown:
-        raise context.fail(unknown[0], f"unknown key (expected one of {sorted(_TOP_KEYS)})")
+    _unknown(raw, _TOP_KEYS, "", context)
     robots = _int(raw, "robots", context, minimum=1)
     spacing = _number(raw, "spacing", context, default=1.0, positive=True)
     free_space = _free_space(raw.get("free_space"), context)
     placement_raw = _mapping(raw, "placement", context)
+    if "region" not in placement_raw:
+        raise context.fail("placement.region", "is required: the shape the robots start in")
     region = _shape(placement_raw.get("region"), "placement.region", context)
     origin = placement_raw.get("origin")
     if origin is None:
         origin = list(region.centroid.coords[0])
-    if not (isinstance(origin, (list, tuple)) and len(origin) == 2):
-        raise context.fail("placement.origin", f"must be [x, y], got {origin!r}")
+    origin = _xy(origin, "placement.origin", context)
     density = _number(placement_raw, "density", context, default=1.0 / spacing ** 2,
                       positive=True, prefix="placement.")
     min_separation = _number(placement_raw, "min_separation", context, default=0.5 * spacing,
                              positive=True, prefix="placement.")
     entry_raw = raw.get("entry")
+    entry = None if entry_raw is None else _shape(entry_raw, "entry", context)
+    for key, shape in (("placement.region", region), ("entry", entry)):
+        if shape is not None and free_space.intersection(shape).area <= 0.0:
+            raise context.fail(key, f"must overlap the free space {_bounds(free_space)}, got "
+                               f"{_bounds(shape)}")
     placement = region.intersection(free_space)
-    entry = placement if entry_raw is None else _shape(entry_raw, "entry", context)
+    entry = placement if entry is None else entry
     sensing_raw = _mapping(raw, "sensing", context)
     sensing = Sensing(
         radius=_number(sensing_raw, "radius", context, default=2.5 * spacing, positive=True,
@@ -211,6 +243,9 @@ def scenario_from_dict(raw: dict[str, Any], source: str = "<dict>",
     max_time = _number(time_raw, "max_time", context, default=600.0, positive=True,
                        prefix="time.")
     faults = _faults(raw.get("faults") or {}, context)
+    for key in ("name", "description"):
+        if key in raw and not isinstance(raw[key], (str, int)):
+            raise context.fail(key, f"must be text, got {_describe(raw[key])}")
     scenario = Scenario(
         name=str(raw.get("name", default_name)),
         description=str(raw.get("description", "")),
@@ -254,9 +289,32 @@ def placement_region(region: Polygon, origin: tuple[float, float], area: float) 
     return region.intersection(centre.buffer(high, quad_segs=32))
 
 
+def lattice_capacity(region: Polygon, spacing: float) -> int:
+    """At most how many points ``spacing`` metres apart fit in ``region`` (an upper bound).
+
+    Discs of diameter ``spacing`` around such points do not overlap and lie in the region grown
+    by half a spacing; no packing of equal discs is denser than the triangle lattice's
+    pi / (2 sqrt 3), so the count is at most that area times 2 / (sqrt 3 spacing^2).
+    """
+    grown = region.buffer(0.5 * spacing).area
+    return int(math.floor(grown * 2.0 / (math.sqrt(3.0) * spacing ** 2)))
+
+
 def _check_consistency(scenario: Scenario, context: _Context) -> None:
     if scenario.robots < 1:
         raise context.fail("robots", f"must be > 0, got {scenario.robots}")
+    if scenario.spacing <= 0 or not math.isfinite(scenario.spacing):
+        raise context.fail("spacing", f"must be > 0 m, got {scenario.spacing}")
+    if scenario.dt <= 0 or not math.isfinite(scenario.dt):
+        raise context.fail("time.dt", f"must be > 0 s, got {scenario.dt}")
+    for key, value in (("sensing.range_noise", scenario.sensing.range_noise),
+                       ("sensing.bearing_noise", scenario.sensing.bearing_noise)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise context.fail(key, f"must be >= 0, got {value}")
+    if not math.isfinite(scenario.max_time) or scenario.max_time <= 0:
+        raise context.fail("time.max_time", f"must be > 0 s, got {scenario.max_time}")
+    if scenario.seed < 0:
+        raise context.fail("seed", f"must be >= 0, got {scenario.seed}")
     if scenario.sensing.radius <= scenario.spacing:
         raise context.fail("sensing.radius", f"must exceed spacing {scenario.spacing} m to see "
                            f"a neighbour at d_u, got {scenario.sensing.radius}")
@@ -269,19 +327,45 @@ def _check_consistency(scenario: Scenario, context: _Context) -> None:
     if scenario.max_time < scenario.dt:
         raise context.fail("time.max_time", f"shorter than one step dt = {scenario.dt} s")
     for key, region in (("placement.region", scenario.placement), ("entry", scenario.entry)):
-        if not scenario.free_space.intersects(region):
-            raise context.fail(key, "does not overlap the free space")
+        if region.is_empty or not scenario.free_space.intersects(region) or \
+                scenario.free_space.intersection(region).area <= 0.0:
+            raise context.fail(key, f"must overlap the free space "
+                               f"{_bounds(scenario.free_space)}, got {_bounds(region)}")
+    capacity = lattice_capacity(scenario.free_space, scenario.spacing)
+    if scenario.robots > capacity:
+        raise context.fail("robots", f"{scenario.robots} robots do not fit in the free space "
+                           f"({scenario.free_space.area:.1f} m^2) at spacing d_u = "
+                           f"{scenario.spacing:g} m: at most {capacity}")
+    usable = scenario.placement.intersection(scenario.free_space)
+    room = lattice_capacity(usable, scenario.min_separation)
+    if scenario.robots > room:
+        raise context.fail("placement.region", f"{scenario.robots} robots do not fit "
+                           f"{scenario.min_separation:g} m apart in the placement region "
+                           f"({usable.area:.1f} m^2 of free space): at most {room}")
     faults = scenario.faults
     if faults.fail >= scenario.robots and faults.fail:
-        raise context.fail("faults.fail", f"would kill all {scenario.robots} robots")
+        raise context.fail("faults.fail", f"must be fewer than the {scenario.robots} robots, "
+                           f"got {faults.fail}")
+    for key in ("fail", "replace"):
+        if getattr(faults, key) < 0:
+            raise context.fail(f"faults.{key}", f"must be >= 0, got {getattr(faults, key)}")
+
+
+def _bounds(region: Polygon) -> str:
+    if region.is_empty:
+        return "an empty region"
+    xmin, ymin, xmax, ymax = region.bounds
+    return f"[{xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}]"
 
 
 def _faults(raw: Any, context: _Context) -> Faults:
     if not isinstance(raw, dict):
         raise context.fail("faults", f"must be a mapping, got {type(raw).__name__}")
-    unknown = sorted(set(raw) - {"fail", "fail_at", "replace", "replace_at", "keep_bodies"})
-    if unknown:
-        raise context.fail(f"faults.{unknown[0]}", "unknown key")
+    _unknown(raw, {"fail", "fail_at", "replace", "replace_at", "keep_bodies"}, "faults.",
+             context)
+    if not isinstance(raw.get("keep_bodies", False), bool):
+        raise context.fail("faults.keep_bodies", f"must be true or false, got "
+                           f"{_describe(raw['keep_bodies'])}")
     def optional_time(key: str) -> float | None:
         return None if raw.get(key) is None else _number(raw, key, context, minimum=0.0,
                                                           prefix="faults.")
@@ -295,8 +379,22 @@ def _faults(raw: Any, context: _Context) -> Faults:
 def _mapping(raw: dict[str, Any], key: str, context: _Context) -> dict[str, Any]:
     value = raw.get(key) or {}
     if not isinstance(value, dict):
-        raise context.fail(key, f"must be a mapping, got {type(value).__name__}")
+        raise context.fail(key, f"must be a mapping, got {_describe(value)}")
+    if key in _SECTION_KEYS:
+        _unknown(value, _SECTION_KEYS[key], f"{key}.", context)
     return value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(float(value))
+
+
+def _xy(value: Any, key: str, context: _Context) -> tuple[float, float]:
+    if not (isinstance(value, (list, tuple)) and len(value) == 2
+            and all(_is_number(v) for v in value)):
+        raise context.fail(key, f"must be [x, y] (two finite numbers), got {_describe(value)}")
+    return float(value[0]), float(value[1])
 
 
 def _number(raw: dict[str, Any], key: str, context: _Context, default: float | None = None,
@@ -341,19 +439,18 @@ def _points(value: Any, key: str, context: _Context) -> list[tuple[float, float]
         if isinstance(item, dict) and set(item) == {"arc"}:
             points.extend(_arc(item["arc"], where, context))
         elif (isinstance(item, (list, tuple)) and len(item) == 2
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in item)):
+              and all(_is_number(v) for v in item)):
             points.append((float(item[0]), float(item[1])))
         else:
-            raise context.fail(where, f"must be [x, y] or {{arc: ...}}, got {item!r}")
+            raise context.fail(where, f"must be [x, y] or {{arc: ...}}, got {_describe(item)}")
     return points
 
 
 def _arc(raw: Any, key: str, context: _Context) -> list[tuple[float, float]]:
     if not isinstance(raw, dict):
         raise context.fail(key, "arc must be a mapping with center, radius, from_deg, to_deg")
-    center = raw.get("center")
-    if not (isinstance(center, (list, tuple)) and len(center) == 2):
-        raise context.fail(f"{key}.arc.center", f"must be [x, y], got {center!r}")
+    _unknown(raw, {"center", "radius", "from_deg", "to_deg"}, f"{key}.arc.", context)
+    center = _xy(raw.get("center"), f"{key}.arc.center", context)
     radius = _number(raw, "radius", context, positive=True, prefix=f"{key}.arc.")
     start = math.radians(_number(raw, "from_deg", context, prefix=f"{key}.arc."))
     end = math.radians(_number(raw, "to_deg", context, prefix=f"{key}.arc."))
@@ -365,46 +462,54 @@ def _arc(raw: Any, key: str, context: _Context) -> list[tuple[float, float]]:
 def _shape(raw: Any, key: str, context: _Context) -> Polygon:
     """One region: {rect: [xmin, ymin, xmax, ymax]}, {circle: {center, radius}} or {polygon}."""
     if not isinstance(raw, dict) or len(raw) != 1:
-        raise context.fail(key, "must be one of {rect: [...]}, {circle: {...}}, {polygon: [...]}")
+        raise context.fail(key, f"must be one of {{rect: [...]}}, {{circle: {{...}}}}, "
+                           f"{{polygon: [...]}}, got {_describe(raw)}")
     (kind, value), = raw.items()
     if kind == "rect":
-        if not (isinstance(value, list) and len(value) == 4):
-            raise context.fail(f"{key}.rect", f"must be [xmin, ymin, xmax, ymax], got {value!r}")
+        if not (isinstance(value, list) and len(value) == 4 and all(_is_number(v) for v in value)):
+            raise context.fail(f"{key}.rect", f"must be [xmin, ymin, xmax, ymax] (four finite "
+                               f"numbers), got {_describe(value)}")
         xmin, ymin, xmax, ymax = (float(v) for v in value)
         if xmin >= xmax or ymin >= ymax:
-            raise context.fail(f"{key}.rect", f"is empty: {value}")
+            raise context.fail(f"{key}.rect", f"must have xmin < xmax and ymin < ymax, got "
+                               f"{value}")
         return box(xmin, ymin, xmax, ymax)
     if kind == "circle":
         if not isinstance(value, dict):
-            raise context.fail(f"{key}.circle", "must be {center: [x, y], radius: r}")
-        center = value.get("center")
-        if not (isinstance(center, (list, tuple)) and len(center) == 2):
-            raise context.fail(f"{key}.circle.center", f"must be [x, y], got {center!r}")
+            raise context.fail(f"{key}.circle", f"must be {{center: [x, y], radius: r}}, got "
+                               f"{_describe(value)}")
+        _unknown(value, {"center", "radius"}, f"{key}.circle.", context)
+        center = _xy(value.get("center"), f"{key}.circle.center", context)
         radius = _number(value, "radius", context, positive=True, prefix=f"{key}.circle.")
         segments = max(16, int(math.ceil(2 * math.pi * radius / ARC_STEP)))
         return Point(float(center[0]), float(center[1])).buffer(
             radius, quad_segs=max(4, segments // 4))
     if kind == "polygon":
-        polygon = _polygon(_points(value, f"{key}.polygon", context), f"{key}.polygon", context)
-        if not polygon.is_valid or polygon.area <= 0.0:
-            raise context.fail(f"{key}.polygon", f"is not a simple polygon "
-                               f"({shapely.is_valid_reason(polygon)})")
-        return polygon
+        return _polygon(_points(value, f"{key}.polygon", context), f"{key}.polygon", context)
     raise context.fail(key, f"unknown shape {kind!r}; expected rect, circle or polygon")
 
 
 def _polygon(points: list[tuple[float, float]], key: str, context: _Context) -> Polygon:
+    """A simple polygon (no self-intersection, non-zero area) from its vertices."""
     if len(points) < 3:
         raise context.fail(key, f"a polygon needs at least 3 points, got {len(points)}")
-    return Polygon(points)
+    polygon = Polygon(points)
+    if polygon.convex_hull.area <= 0.0:
+        raise context.fail(key, f"must enclose an area, got {len(points)} points enclosing "
+                           f"none")
+    if not polygon.is_valid or polygon.area <= 0.0:
+        raise context.fail(key, f"must be a simple polygon (its edges may not cross), got "
+                           f"{shapely.is_valid_reason(polygon)}")
+    return polygon
 
 
 def _free_space(raw: Any, context: _Context) -> Polygon:
     if not isinstance(raw, dict):
-        raise context.fail("free_space", "is required: {exterior: [...], obstacles: [...]}")
-    unknown = sorted(set(raw) - {"exterior", "obstacles"})
-    if unknown:
-        raise context.fail(f"free_space.{unknown[0]}", "unknown key (exterior, obstacles)")
+        raise context.fail("free_space", f"is required: {{exterior: <shape>, obstacles: "
+                           f"[<shape>, ...]}}, got {_describe(raw)}")
+    _unknown(raw, {"exterior", "obstacles"}, "free_space.", context)
+    if raw.get("exterior") is None:
+        raise context.fail("free_space.exterior", "is required: the walls, a shape")
     exterior = raw.get("exterior")
     if isinstance(exterior, dict):
         outer = _shape(exterior, "free_space.exterior", context)
@@ -418,7 +523,12 @@ def _free_space(raw: Any, context: _Context) -> Polygon:
                  for i, item in enumerate(obstacles_raw)]
     for index, obstacle in enumerate(obstacles):
         if not outer.contains(obstacle):
-            raise context.fail(f"free_space.obstacles[{index}]", "must lie inside the exterior")
+            raise context.fail(f"free_space.obstacles[{index}]", f"must lie inside the exterior "
+                               f"{_bounds(outer)}, got {_bounds(obstacle)}")
+        for other in range(index):
+            if obstacle.intersects(obstacles[other]):
+                raise context.fail(f"free_space.obstacles[{index}]", f"must not touch another "
+                                   f"obstacle, got one overlapping obstacles[{other}]")
     polygon = Polygon(outer.exterior.coords, [o.exterior.coords for o in obstacles])
     if not polygon.is_valid or polygon.area <= 0.0:
         raise context.fail("free_space", f"is not a valid polygon with holes "
