@@ -80,6 +80,10 @@ def test_non_finite_values_are_rejected() -> None:
         convert.decode_pose_array(convert.encode_pose_array(0, "f", np.array([[np.nan, 0.0]])))
     with pytest.raises(MessageError, match="non-finite"):
         convert.decode_twist(convert.encode_twist(float("inf"), 0.0))
+    # The world takes them as they are and limits them itself (motion.limit_command).
+    u, omega = convert.decode_twist(convert.encode_twist(float("inf"), float("nan")),
+                                    check_finite=False)
+    assert u == float("inf") and omega != omega
 
 
 def test_stamps() -> None:

@@ -69,3 +69,37 @@ def test_spawned_robots_appear_next_to_the_swarm() -> None:
         others = np.array([world.pose(n)[:2] for n in world.names if n != name])
         nearest = np.min(np.hypot(*(others - world.pose(name)[:2]).T))
         assert 0.5 <= nearest <= 2.0 + 1e-9
+
+
+def test_nan_inf_and_huge_commands_never_make_a_nan_pose() -> None:
+    world = World(SCENARIO)
+    rng = np.random.default_rng(0)
+    bad = [float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 1e9]
+    limit = SCENARIO.body.max_speed
+    for _ in range(200):
+        for name in world.names:
+            u, omega = rng.choice(bad), rng.choice(bad + [0.0, 0.3])
+            u, omega, problem = world.screen_command(name, u, omega)
+            assert problem
+            assert abs(u) <= limit and abs(omega) <= SCENARIO.body.max_turn_rate
+            world.set_command(name, u, omega)
+        before = world.poses()
+        world.advance()
+        poses = world.poses()
+        assert np.all(np.isfinite(poses))
+        # never faster than the limit, whatever was asked
+        assert np.all(np.hypot(*(poses[:, :2] - before[:, :2]).T) <= limit * 0.1 + 1e-9)
+    assert world.bad_commands == {name: 200 for name in world.names}
+    # and straight into set_command, unscreened: still no NaN
+    world.set_command("robot_0", float("nan"), float("nan"))
+    world.advance()
+    assert np.all(np.isfinite(world.poses()))
+
+
+def test_good_commands_are_not_counted() -> None:
+    world = World(SCENARIO)
+    assert world.screen_command("robot_0", 0.5, -2.0) == (0.5, -2.0, "")
+    assert world.screen_command("robot_0", float("nan"), 0.1) == (0.0, 0.0, "NaN")
+    assert world.screen_command("robot_0", float("inf"), 0.1) == (0.5, 0.1, "infinite")
+    assert world.screen_command("robot_0", -1e6, 0.0) == (-0.5, 0.0, "beyond the limits")
+    assert world.bad_commands == {"robot_0": 3}

@@ -187,18 +187,23 @@ def encode_twist(linear_x: float, angular_z: float) -> bytes:
     return _ENCAPSULATION_LE + struct.pack("<6d", linear_x, 0.0, 0.0, 0.0, 0.0, angular_z)
 
 
-def decode_twist(data: bytes, what: str = "Twist") -> tuple[float, float]:
+def decode_twist(data: bytes, what: str = "Twist", check_finite: bool = True
+                 ) -> tuple[float, float]:
     """Deserialize a ``geometry_msgs/Twist`` to ``(linear.x m/s, angular.z rad/s)``.
 
+    Components a unicycle cannot follow (linear.y/z, angular.x/y) are ignored, as a
+    differential-drive base ignores them. With ``check_finite`` False, NaN and infinite values
+    of the two that count come back as they are (the world limits them with
+    ``motion.limit_command``).
+
     Raises:
-        MessageError: malformed bytes or non-finite values. Components a unicycle cannot follow
-            (linear.y/z, angular.x/y) are ignored, as a differential-drive base ignores them.
+        MessageError: malformed bytes, or (with ``check_finite``) non-finite values.
     """
     body = _check_encapsulation(data, what)
     if len(body) < 48:
         raise MessageError(f"{what}: {len(body)} bytes is too short for a Twist")
     values = struct.unpack_from("<6d", body, 0)
-    if not all(math.isfinite(v) for v in values):
+    if check_finite and not all(math.isfinite(v) for v in values):
         raise MessageError(f"{what}: non-finite velocity {values}")
     return values[0], values[5]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_msgs_py.convert import PoseArrayData
+from swarm_msgs_py.convert import PoseArrayData, decode_pose_array
 from swarm_msgs_py.errors import MessageError
 
 
@@ -32,3 +32,25 @@ def require_count(data: PoseArrayData, most: int, topic: str) -> PoseArrayData:
     if data.positions.shape[0] > most:
         raise MessageError(f"{topic}: {data.positions.shape[0]} poses, at most {most} expected")
     return data
+
+
+def check_reading(data: bytes, frame: str, radius: float, most: int, topic: str
+                  ) -> PoseArrayData:
+    """Decode one reading a robot gets (``detections`` or ``border``) and check the contract.
+
+    Args:
+        data: the CDR bytes as received.
+        frame: the robot's body frame, which every reading must be expressed in.
+        radius: the sensing radius SB, metres (points far beyond it are a mix-up upstream).
+        most: the most poses a reading may hold.
+        topic: the topic, for the error line.
+
+    Raises:
+        MessageError: malformed bytes, NaN or infinite values, the wrong frame, too many poses,
+            or points far beyond the sensing radius; one line naming the topic.
+    """
+    reading = decode_pose_array(data, topic)  # malformed bytes, NaN, inf
+    require_frame(reading, frame, topic)
+    require_count(reading, most, topic)
+    require_within(reading.xy, radius, topic)
+    return reading

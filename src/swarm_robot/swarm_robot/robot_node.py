@@ -26,6 +26,7 @@ from rclpy.parameter import Parameter
 
 from swarm_msgs_py import convert, names, qos, validate
 from swarm_msgs_py.errors import MessageError
+from swarm_msgs_py.ratelimit import RateLimit
 from swarm_robot.core.robot import LAWS, RobotCore, RobotParams
 
 _DESCRIPTIONS = {
@@ -47,6 +48,10 @@ _DESCRIPTIONS = {
 
 # Readings of this many steps may wait for their partner before they are dropped.
 _PENDING_STEPS = 8
+# The most poses a reading may hold. A disc of radius SB = 2.5 d_u holds ~25 robots at d_u and
+# one border pose per ring in range; a reading with far more is a bug or a rogue publisher, and
+# the law's cost grows with its size.
+_MOST_POSES = {names.DETECTIONS: 2000, names.BORDER: 256}
 _WATCHDOG_DESCRIPTION = ("stop (publish a zero Twist) after this long without readings from the "
                          "world, wall s; 0 disables")
 
@@ -80,6 +85,8 @@ class RobotNode(Node):
             raise ValueError(f"watchdog_timeout must be >= 0 s, got {self.watchdog_timeout}")
         self._last_reading_wall: float | None = None  # monotonic s; None until the first
         self._stopped_by_watchdog = False
+        self._warnings = RateLimit(1.0)  # per topic: a bad reading is warned once a second
+        self.dropped = 0  # readings dropped as bad
         self._borders: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._detections: dict[int, np.ndarray] = {}
         self._last_stamp = -1
@@ -101,15 +108,21 @@ class RobotNode(Node):
                                f"{'filtered' if self.params.filtered else 'raw'} readings")
 
     def _read(self, data: bytes, topic: str):
-        """Decode and check one reading; None (and one throttled error line) if it is bad."""
+        """Decode and check one reading; None (and a warning, at most once a second per topic)
+        if it is bad: malformed, NaN or infinite, wrong frame, absurdly many or far points."""
         label = self._labels[topic]
         try:
-            reading = convert.decode_pose_array(data, label)
-            validate.require_frame(reading, self.frame, label)
-            validate.require_within(reading.xy, self.params.sensing_radius, label)
+            reading = validate.check_reading(data, self.frame, self.params.sensing_radius,
+                                             _MOST_POSES[topic], label)
         except MessageError as error:
-            self.get_logger().error(str(error), throttle_duration_sec=5.0)
+            self.dropped += 1
+            held = self._warnings.allow(topic, time.monotonic())
+            if held is not None:
+                self.get_logger().warning(
+                    f"dropped a reading: {error}" + (f" [{held} more dropped since the last "
+                                                     f"warning]" if held else ""))
             return None
+        self._heard_world()  # only a reading that keeps the contract proves the world is there
         return reading
 
     def _watchdog(self) -> None:
@@ -131,14 +144,12 @@ class RobotNode(Node):
             self.get_logger().info("readings again: resuming")
 
     def on_border(self, data: bytes) -> None:
-        self._heard_world()
         reading = self._read(data, names.BORDER)
         if reading is not None:
             self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
             self._try_step(reading.stamp_ns)
 
     def on_detections(self, data: bytes) -> None:
-        self._heard_world()
         reading = self._read(data, names.DETECTIONS)
         if reading is not None:
             self._detections[reading.stamp_ns] = reading.xy.copy()

@@ -37,6 +37,7 @@ from visualization_msgs.msg import MarkerArray
 
 from swarm_msgs_py import convert, messages, names, qos
 from swarm_msgs_py.errors import MessageError
+from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import BagWriter, QoSDescription
 from swarm_world.core.lockstep import StepBarrier
 from swarm_world.core.scenario import ScenarioError, load_scenario
@@ -185,6 +186,8 @@ class WorldNode(Node):
         self._step_messages: dict[str, tuple] = {}  # robot -> (publisher, message) of this step
         self._pending_commands: dict[str, tuple[float, float, bytes]] = {}  # robot -> (u, w, raw)
         self._resent_at = 0.0
+        self._warnings = RateLimit(1.0)  # per robot: bad messages warned once a second
+        self._recorded_command_step: dict[str, int] = {}
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.clock_pub = self.create_publisher(ClockMsg, names.CLOCK_TOPIC, qos.CLOCK_QOS)
@@ -388,20 +391,38 @@ class WorldNode(Node):
 
     def on_command(self, link: _RobotLink, data: bytes) -> None:
         try:
-            u, omega = convert.decode_twist(data, link.topics[names.CMD_VEL])
+            u, omega = convert.decode_twist(data, link.topics[names.CMD_VEL], check_finite=False)
         except MessageError as error:
-            self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+            self._warn_once_a_second(link.name, str(error))
             return
+        u, omega, problem = self.world.screen_command(link.name, u, omega)
+        if problem:
+            # What the world follows, and records: zero for NaN, the limits for inf or huge.
+            self._warn_once_a_second(
+                link.name, f"{link.topics[names.CMD_VEL]}: {problem} command; following "
+                f"u = {u:g} m/s, omega = {omega:g} rad/s "
+                f"({self.world.bad_commands.get(link.name, 0)} bad commands so far)")
+            data = convert.encode_twist(u, omega)
         if not self.settings.lockstep or not self.barrier.awaits(link.name):
             self.world.set_command(link.name, u, omega)
             self.barrier.command(link.name, self.now_wall())
-            self.record(link.topics[names.CMD_VEL], data)
+            if self._recorded_command_step.get(link.name) != self.world.step:
+                # At most one per robot and step: a flood must not flood the bag.
+                self._recorded_command_step[link.name] = self.world.step
+                self.record(link.topics[names.CMD_VEL], data)
             return
         # A Twist carries no stamp: in lockstep a command counts once the stamped report that
         # follows it answers the open step. Until then the latest one waits, so a stray one
         # (a robot's watchdog stop after a stall) cannot stand in for the step's answer.
         self._pending_commands[link.name] = (u, omega, data)
         self._settle_command(link)
+
+    def _warn_once_a_second(self, robot: str, text: str) -> None:
+        """A warning about one robot's messages, at most once a second per robot."""
+        held = self._warnings.allow(robot, self.now_wall())
+        if held is not None:
+            self.get_logger().warning(text + (f" [{held} more like it held back]" if held
+                                              else ""))
 
     def _settle_command(self, link: _RobotLink) -> None:
         """Apply and record the pending command of a robot whose report answered the step."""
@@ -419,7 +440,7 @@ class WorldNode(Node):
         try:
             report = convert.decode_pose_array(data, link.topics[names.NEIGHBOURS])
         except MessageError as error:
-            self.get_logger().warning(str(error), throttle_duration_sec=5.0)
+            self._warn_once_a_second(link.name, str(error))
             return
         answers = self.barrier.report(link.name, report.stamp_ns, self.now_wall())
         if self.settings.record_detections and answers:
@@ -525,6 +546,8 @@ class WorldNode(Node):
             "suspects": self.barrier.suspects,
             "unresponsive": [r for r in self.barrier.suspects if r not in self.answered],
             "late_answers": self.late_total,
+            "bad_commands": sum(self.world.bad_commands.values()),
+            "bad_command_robots": [f"{r}:{n}" for r, n in sorted(self.world.bad_commands.items())],
             "wall_time": round(now - self.started_wall, 2),
             "discovery_time": round(self.discovered_at - self.started_wall, 2)
             if self.discovered_at is not None else -1.0,

@@ -14,6 +14,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from swarm_msgs_py.convert import seconds_to_ns
+from swarm_msgs_py.motion import limit_command
 from swarm_msgs_py.names import robot_index, robot_name
 from swarm_world.core import metrics
 from swarm_world.core.geometry import FreeSpace
@@ -51,6 +52,7 @@ class World:
         self.contacts = 0
         self.wall_blocks = 0
         self.min_distance = float("inf")
+        self.bad_commands: dict[str, int] = {}  # robot -> commands that were NaN, inf or huge
 
     @property
     def stamp_ns(self) -> int:
@@ -79,10 +81,28 @@ class World:
         """(m, 2) bodies of failed robots kept as obstacles."""
         return np.array(list(self._static.values())).reshape(-1, 2)
 
+    def screen_command(self, name: str, u: float, omega: float) -> tuple[float, float, str]:
+        """A received command made safe (``motion.limit_command``: NaN -> zero, infinite or
+        huge -> the limits), counted in :attr:`bad_commands` when it was not. Returns
+        (u m/s, omega rad/s, what was wrong or "")."""
+        body = self.scenario.body
+        u, omega, problem = limit_command(float(u), float(omega), body.max_speed,
+                                          body.max_turn_rate)
+        if problem and name in self._commands:
+            self.bad_commands[name] = self.bad_commands.get(name, 0) + 1
+        return u, omega, problem
+
     def set_command(self, name: str, u: float, omega: float) -> None:
-        """The command (m/s, rad/s) a robot follows from now on; unknown names are ignored."""
-        if name in self._commands:
-            self._commands[name] = np.array([u, omega], dtype=float)
+        """The command (m/s, rad/s) a robot follows from now on; unknown names are ignored.
+
+        Whatever it is, what is followed is within the limits and never NaN (a NaN command is
+        followed as zero), so no pose ever becomes NaN.
+        """
+        if name not in self._commands:
+            return
+        body = self.scenario.body
+        u, omega, _ = limit_command(float(u), float(omega), body.max_speed, body.max_turn_rate)
+        self._commands[name] = np.array([u, omega], dtype=float)
 
     def stop(self, name: str) -> None:
         self.set_command(name, 0.0, 0.0)
