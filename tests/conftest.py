@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import random
 import socket
 import sys
 from pathlib import Path
@@ -12,21 +11,17 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))  # the orchestrator package, swarm_cli
 
+from swarm_msgs_py import dds  # noqa: E402
+
 
 def _reserve_domain() -> tuple[int, socket.socket]:
-    """A ROS_DOMAIN_ID no other test run on this machine holds (ament domain_coordinator style:
-    the reservation is a bound port that lives as long as the test session)."""
-    candidates = list(range(1, 102))
-    random.shuffle(candidates)
-    for domain in candidates:
-        guard = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        try:
-            guard.bind(("127.0.0.1", 22119 + domain))
-        except OSError:
-            guard.close()
-            continue
-        return domain, guard
-    raise RuntimeError("no free ROS_DOMAIN_ID left in 1..101")
+    """A ROS_DOMAIN_ID no other test run or swarm on this machine holds (ament
+    domain_coordinator style: the reservation is a bound port that lives as long as the test
+    session); the same reservation `scripts/swarm run` makes for itself."""
+    reserved = dds.reserve_domain()
+    if reserved is None:
+        raise RuntimeError("no free ROS_DOMAIN_ID left in 1..101")
+    return reserved
 
 
 @pytest.fixture(scope="session")

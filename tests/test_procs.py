@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
-from swarm_cli.procs import ProcessSet, clean, describe_exit, process_start_time
+from swarm_cli.procs import ProcessSet, clean, describe_exit, process_start_time, remove_shm_files
 
 IGNORES_SIGINT = ("import signal, time\n"
                   "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
@@ -76,11 +79,68 @@ def test_pid_file_and_clean(tmp_path) -> None:
     table = json.loads((tmp_path / "pids.json").read_text())
     assert table["orphan"]["pid"] == child.pid
     assert table["orphan"]["start_ticks"] == process_start_time(child.pid)
-    # As if the orchestrator had crashed: a later `swarm clean` ends the group.
-    assert clean(tmp_path) == ["orphan"]
+    # As if the orchestrator had crashed: a later `swarm clean` ends the group (SIGINT and
+    # SIGTERM first; this one ignores both).
+    time.sleep(0.5)  # let it install its handlers
+    assert clean(tmp_path, grace=0.5).ended == ["orphan"]
     child.popen.wait(5)
     assert child.poll() == -signal.SIGKILL
-    assert clean(tmp_path) == []
+    assert clean(tmp_path).ended == []
+
+
+def test_clean_asks_politely_first(tmp_path) -> None:
+    procs = ProcessSet(tmp_path)
+    child = procs.start("polite", ["-c", "import time; time.sleep(600)"], dict(os.environ))
+    began = time.monotonic()
+    assert clean(tmp_path, grace=5.0).ended == ["polite"]
+    assert child.popen.wait(5) == -signal.SIGINT or child.popen.returncode == 1
+    assert time.monotonic() - began < 4.0
+
+
+# Holds a file in /dev/shm open and mapped, and flock-locks its "_el" companion, as a Fast DDS
+# participant does with its segments; prints "ready" once it does.
+HOLDS_SHM = ("import fcntl, mmap, os, sys, time\n"
+             "name = sys.argv[1]\n"
+             "fd = os.open(name, os.O_RDWR | os.O_CREAT, 0o600)\n"
+             "os.ftruncate(fd, 4096)\n"
+             "memory = mmap.mmap(fd, 4096)\n"
+             "lock = open(name + '_el', 'ab')\n"
+             "fcntl.flock(lock, fcntl.LOCK_EX)\n"
+             "print('ready', flush=True)\n"
+             "time.sleep(600)")
+
+
+def test_clean_removes_the_shm_files_of_its_run_only(tmp_path) -> None:
+    token = f"{os.getpid()}_{time.monotonic_ns()}"
+    ours = Path(f"/dev/shm/fastrtps_swarmtest{token}a")
+    theirs = Path(f"/dev/shm/fastrtps_swarmtest{token}b")
+    stranger = None
+    (tmp_path / "run").mkdir()
+    procs = ProcessSet(tmp_path / "run")
+    try:
+        child = procs.start("robot_0", ["-c", HOLDS_SHM, str(ours)], dict(os.environ))
+        # Another live program (not of this run) with its own segment.
+        stranger = subprocess.Popen([sys.executable, "-c", HOLDS_SHM, str(theirs)],
+                                    stdout=subprocess.PIPE, text=True, start_new_session=True)
+        assert stranger.stdout.readline().strip() == "ready"
+        deadline = time.monotonic() + 30
+        while "ready" not in child.log.read_text():
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        cleaned = clean(tmp_path / "run", grace=2.0)
+        assert cleaned.ended == ["robot_0"]
+        assert sorted(cleaned.shm_removed) == sorted([ours, Path(f"{ours}_el")])
+        assert not ours.exists() and not Path(f"{ours}_el").exists()
+        assert theirs.exists() and Path(f"{theirs}_el").exists()  # still in use: left alone
+        # Even named explicitly, files a live process holds are not removed.
+        assert remove_shm_files({theirs, Path(f"{theirs}_el")}) == []
+    finally:
+        if stranger is not None:
+            os.killpg(stranger.pid, signal.SIGKILL)
+            stranger.wait(10)
+        procs.stop(grace=1.0)
+        for path in (ours, Path(f"{ours}_el"), theirs, Path(f"{theirs}_el")):
+            path.unlink(missing_ok=True)
 
 
 def test_forked_robot_children_are_their_own_sessions(tmp_path, monkeypatch) -> None:

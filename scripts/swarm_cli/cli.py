@@ -27,9 +27,13 @@ def _clean(args: argparse.Namespace) -> int:
     folders = [Path(p) for p in args.run_dirs] or sorted(p for p in RUNS.glob("*") if p.is_dir()
                                                           and not p.is_symlink())
     for folder in folders:
-        ended = procs.clean(folder)
-        if ended:
-            print(f"{folder}: killed {len(ended)} leftover process groups: {' '.join(ended)}")
+        cleaned = procs.clean(folder)
+        if cleaned.ended:
+            print(f"{folder}: ended {len(cleaned.ended)} leftover process groups: "
+                  f"{' '.join(cleaned.ended)}")
+        if cleaned.shm_removed:
+            print(f"{folder}: removed {len(cleaned.shm_removed)} Fast DDS files from /dev/shm: "
+                  f"{' '.join(p.name for p in cleaned.shm_removed)}")
     return 0
 
 

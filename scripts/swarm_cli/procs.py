@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import multiprocessing
 import os
@@ -86,7 +87,13 @@ class Child:
         if self.popen is not None:
             return self.popen.poll()
         assert self.process is not None
-        return None if self.process.is_alive() else self.process.exitcode
+        if self.process.is_alive():
+            return None
+        # A forked robot's exit code comes from the fork server; if that one is gone (killed
+        # with our process group), multiprocessing reports 255 for a robot that may still run.
+        if _alive(self.pid, self.start_ticks):
+            return None
+        return self.process.exitcode
 
     def send(self, sig: int) -> None:
         """Signal the child's whole process group."""
@@ -103,7 +110,20 @@ class Child:
                 return None
         assert self.process is not None
         self.process.join(timeout)
-        return self.process.exitcode
+        deadline = time.monotonic() + timeout
+        while self.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return self.poll()
+
+
+def _alive(pid: int, start_ticks: int | None) -> bool:
+    """``pid`` is still the process we started (same start time) and not a zombie."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    fields = text.rsplit(")", 1)[1].split()
+    return fields[0] not in ("Z", "X") and (start_ticks is None or int(fields[19]) == start_ticks)
 
 
 def describe_exit(code: int | None) -> str:
@@ -205,20 +225,131 @@ class ProcessSet:
         self.save()
 
 
-def clean(run_dir: Path) -> list[str]:
-    """Kill every still-running process group listed in a run's pids.json; returns their names."""
+@dataclass(frozen=True)
+class Cleaned:
+    """What :func:`clean` did: the processes it ended, the /dev/shm files it removed."""
+
+    ended: list[str]
+    shm_removed: list[Path]
+
+
+def clean(run_dir: Path, grace: float = 5.0) -> Cleaned:
+    """End every still-running process listed in a run's pids.json.
+
+    Each is ended by its recorded PID (checked against its recorded start time, so a PID the
+    kernel has since given to someone else is left alone) and process group, as ``run`` would
+    have: SIGINT (the world then closes its bag), SIGTERM, SIGKILL; the world first and the
+    discovery server last. Then the Fast DDS shared-memory files those processes held are
+    removed from /dev/shm, unless some other live process still holds them (see
+    :func:`remove_shm_files`).
+    """
     path = run_dir / "pids.json"
     if not path.exists():
-        return []
-    ended = []
-    for name, entry in json.loads(path.read_text()).items():
-        pid, ticks = int(entry["pid"]), entry.get("start_ticks")
-        if process_start_time(pid) is None or process_start_time(pid) != ticks:
-            continue  # gone, or the PID now belongs to someone else
-        try:
-            os.killpg(pid, signal.SIGKILL)
-            ended.append(name)
-        except (ProcessLookupError, PermissionError):
-            pass
+        return Cleaned([], [])
+    table = json.loads(path.read_text())
+    live = {name: int(entry["pid"]) for name, entry in table.items()
+            if _alive(int(entry["pid"]), entry.get("start_ticks"))}
+    held = shm_files_of(list(live.values()))
+    order = sorted(live, key=lambda n: (n != "world", n == "discovery", n))
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, grace), (signal.SIGKILL, grace)):
+        running = [n for n in order if _alive(live[n], table[n].get("start_ticks"))]
+        if not running:
+            break
+        for name in running:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(live[name], sig)
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline and any(
+                _alive(live[n], table[n].get("start_ticks")) for n in running):
+            time.sleep(0.1)
     path.write_text("{}")
-    return ended
+    return Cleaned(sorted(live), remove_shm_files(held))
+
+
+SHM = Path("/dev/shm")
+# What Fast DDS leaves in /dev/shm: shared-memory transport segments and ports (with their
+# "_el" lock files and "sem.*_mutex" semaphores) and data-sharing pools.
+SHM_PATTERNS = ("fastrtps_*", "fast_datasharing_*", "sem.fastrtps_*", "sem.fast_datasharing_*")
+
+
+def _is_fastdds_shm(path: Path) -> bool:
+    return path.parent == SHM and any(path.match(p) for p in SHM_PATTERNS)
+
+
+def _held_paths(pid: int) -> set[Path] | None:
+    """Files under /dev/shm that ``pid`` has open or mapped; None if we may not look."""
+    held: set[Path] = set()
+    try:
+        for fd in Path(f"/proc/{pid}/fd").iterdir():
+            with contextlib.suppress(OSError):
+                target = os.readlink(fd)
+                if target.startswith("/dev/shm/"):
+                    held.add(Path(target.removesuffix(" (deleted)")))
+        for line in Path(f"/proc/{pid}/maps").read_text().splitlines():
+            fields = line.split(maxsplit=5)
+            if len(fields) == 6 and fields[5].startswith("/dev/shm/"):
+                held.add(Path(fields[5].removesuffix(" (deleted)")))
+    except (PermissionError, ProcessLookupError, FileNotFoundError):
+        return None if Path(f"/proc/{pid}").exists() else set()
+    return held
+
+
+def shm_files_of(pids: list[int]) -> set[Path]:
+    """The Fast DDS files in /dev/shm that these processes hold (and their companions)."""
+    found: set[Path] = set()
+    for pid in pids:
+        for path in _held_paths(pid) or ():
+            if _is_fastdds_shm(path):
+                found.add(path)
+    companions = set()
+    for path in found:
+        companions |= set(_family(path))
+    return found | {p for p in companions if p.exists()}
+
+
+def _family(path: Path) -> tuple[Path, ...]:
+    """A Fast DDS segment or port with its lock files ("_el", "_sl") and its mutex."""
+    base = path.name.removeprefix("sem.").removesuffix("_mutex")
+    base = base.removesuffix("_el").removesuffix("_sl")
+    return (SHM / base, SHM / f"{base}_el", SHM / f"{base}_sl", SHM / f"sem.{base}_mutex")
+
+
+def _locked(path: Path) -> bool:
+    """Someone holds a flock on ``path`` (Fast DDS locks a segment's "_el"/"_sl" file for as
+    long as its owner lives; its own `fastdds shm clean` tells zombies so)."""
+    try:
+        with path.open("ab") as stream:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except FileNotFoundError:
+        return False
+    except OSError:
+        return True
+    return False
+
+
+def remove_shm_files(candidates: set[Path]) -> list[Path]:
+    """Remove those of ``candidates`` that no live process holds; returns the removed ones.
+
+    Safe against other live ROS programs: a Fast DDS participant keeps its segments mapped and
+    its "_el"/"_sl" lock files open and flock-locked for as long as it lives, so a file that any
+    process we can inspect has open or mapped stays, and so does every file of a segment or
+    port whose lock file someone (of any user) holds locked.
+    """
+    candidates = {p for p in candidates if _is_fastdds_shm(p) and p.exists()}
+    if not candidates:
+        return []
+    in_use: set[Path] = set()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        in_use |= _held_paths(int(entry.name)) or set()  # None: not ours to look at
+    removed = []
+    for path in sorted(candidates - in_use):
+        family = _family(path)
+        if any(member in in_use for member in family) or any(
+                _locked(member) for member in family if member.name.endswith(("_el", "_sl"))):
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+            removed.append(path)
+    return removed

@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import json
-import random
 import signal
 import sys
 import threading
@@ -253,11 +252,32 @@ def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) ->
 
 def run(options: RunOptions) -> int:
     """The whole run; returns the process exit code (0 on a finished or requested stop)."""
+    held: list = []  # the domain reservation, held until everything has stopped
+    try:
+        return _run(options, held)
+    finally:
+        for guard in held:
+            guard.close()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_DFL)
+
+
+def _run(options: RunOptions, held: list) -> int:
     scenario_path, scenario = load_run_scenario(options)
     try:
         robot_values = robot_parameters(scenario, options)
     except ValueError as error:
         raise OptionError(f"robot parameters: {error}") from None
+    if options.domain_id is not None:
+        domain = options.domain_id  # the caller's choice (and reservation, as tests make)
+    else:
+        # Our own domain, held for the run's lifetime, so that two swarms never share one.
+        reserved = dds.reserve_domain()
+        if reserved is None:
+            raise OptionError("no free ROS_DOMAIN_ID in 1..101 (every one is held by another "
+                              "swarm or test run); pass --domain-id")
+        domain, guard = reserved
+        held.append(guard)
     started = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
@@ -270,7 +290,6 @@ def run(options: RunOptions) -> int:
     stop = _Stop()
     stop.install()
 
-    domain = options.domain_id if options.domain_id is not None else random.randint(1, 101)
     config = dds.write_profiles(run_dir / "dds", domain, options.discovery_port)
     (run_dir / "ros2_env.sh").write_text(dds.shell_exports(config))
     robot_params = _write_params(run_dir / "params" / "robot.yaml", "/**", robot_values)
@@ -404,7 +423,8 @@ def run(options: RunOptions) -> int:
         if supervisor is not None:
             _close_within(supervisor, 10.0, progress)
         exits.update(procs.stop(["discovery"], grace=5.0))
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        # Signals stay caught (and ignored: we are already stopping) until run() returns, so a
+        # second Ctrl-C cannot cut the summary short either.
     wall = time.monotonic() - started
     unclean = {n: describe_exit(c) for n, c in exits.items()
                if c not in (0, None) and n not in procs.killed}
@@ -440,9 +460,9 @@ def run(options: RunOptions) -> int:
         f"  {run_dir / 'summary.json'}\n  {run_dir / 'final.png'}\n  {run_dir / 'bag'}")
     if unclean:
         progress.say(f"  processes that needed more than SIGINT: {json.dumps(unclean)}")
-    # Interrupted: what was recorded is summarised above, but a caller must not take the run
-    # for a finished one.
-    return 130 if stop.event.is_set() else code
+    # A requested stop (Ctrl-C, SIGTERM) that went cleanly is a success: exit 0. The summary
+    # says "interrupted"; a campaign (campaigns.py) notices the signal itself and stops.
+    return code
 
 
 def options_from_args(args) -> RunOptions:

@@ -90,6 +90,34 @@ def free_udp_port() -> int:
         return probe.getsockname()[1]
 
 
+# A domain is reserved by binding 127.0.0.1:(DOMAIN_GUARD_BASE + domain) over TCP, in the style
+# of ament's domain_coordinator: the reservation lasts exactly as long as the process holding
+# the socket, and the kernel arbitrates between swarms, test runs and anything else using it.
+DOMAIN_GUARD_BASE = 22119
+DOMAINS = range(1, 102)  # 0 is everybody's default; above 101 the ports reach the ephemeral range
+
+
+def reserve_domain(domain: int | None = None) -> tuple[int, socket.socket] | None:
+    """Reserve a ROS_DOMAIN_ID that no other swarm or test run on this machine holds.
+
+    With ``domain`` None, a free one is picked at random from 1..101; otherwise that one is
+    tried. Returns (domain, guard socket): keep the socket open for as long as the domain is
+    used. None if none (or not the one asked for) is free.
+    """
+    import random
+
+    candidates = [domain] if domain is not None else random.sample(DOMAINS, len(DOMAINS))
+    for candidate in candidates:
+        guard = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            guard.bind((LOOPBACK, DOMAIN_GUARD_BASE + candidate))
+        except OSError:
+            guard.close()
+            continue
+        return candidate, guard
+    return None
+
+
 def _transport() -> str:
     return f"""  <transport_descriptors>
     <transport_descriptor>

@@ -102,7 +102,7 @@ class RobotNode(Node):
                                  qos.LOCKSTEP_QOS, raw=True)
         if self.watchdog_timeout > 0:
             # Wall time, not sim time: when the world is gone, sim time stops too.
-            self.create_timer(min(0.25, self.watchdog_timeout / 4), self._watchdog,
+            self.create_timer(min(0.1, self.watchdog_timeout / 4), self._watchdog,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.robot} up: law {self.params.law}, "
                                f"{'filtered' if self.params.filtered else 'raw'} readings")
