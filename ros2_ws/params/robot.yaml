@@ -17,4 +17,4 @@
     dead_band: 0.002        # d_u
     safety_distance: 0.4    # d_u
     seed: 0                 # set per robot by the orchestrator
-    watchdog_timeout: 1.0   # wall s without readings before the robot stops itself; 0: off
+    watchdog_timeout: 0.8   # wall s without readings before the robot stops itself; 0: off

@@ -78,7 +78,7 @@ class RobotNode(Node):
         self.frame = names.base_link_frame(self.robot)
         self.params = declare_robot_parameters(self)
         self.core = RobotCore(self.params)
-        self.declare_parameter("watchdog_timeout", 1.0,
+        self.declare_parameter("watchdog_timeout", 0.8,
                                ParameterDescriptor(description=_WATCHDOG_DESCRIPTION))
         self.watchdog_timeout = float(self.get_parameter("watchdog_timeout").value)
         if self.watchdog_timeout < 0:
