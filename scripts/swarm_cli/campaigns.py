@@ -43,12 +43,17 @@ def _run(args: list[str], run_dir: Path) -> dict:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if stopped or code == 130:
+    # A stopped run exits 0 (a requested stop is not an error), so the campaign tells an
+    # interrupted run by the signal it forwarded, or by the run's own summary.
+    if stopped:
         raise SystemExit(f"swarm: stopped; the interrupted run is in {run_dir}")
     summary_path = run_dir / "summary.json"
     if code != 0 or not summary_path.exists():
         raise SystemExit(f"swarm: the run in {run_dir} failed (exit {code})")
-    return json.loads(summary_path.read_text())
+    summary = json.loads(summary_path.read_text())
+    if summary.get("finish_reason") == "interrupted":
+        raise SystemExit(f"swarm: the run in {run_dir} was interrupted; stopping")
+    return summary
 
 
 def figure9(scenario: str, robots: int | None, seed: int | None, max_time: float,
@@ -89,15 +94,18 @@ def results(scenarios: list[str], laws: list[str], max_time: float, docs: Path,
     for scenario in scenarios:
         for law in laws:
             run_dir = folder / f"{scenario}-{law}"
+            summary = None
             if (run_dir / "summary.json").exists():
                 summary = json.loads((run_dir / "summary.json").read_text())
-            else:
+                if summary.get("finish_reason") == "interrupted":
+                    summary = None  # summarised, but stopped half-way: not a result
+            if summary is None:
                 if run_dir.exists():
                     # An interrupted or failed run: keep it for inspection, run again.
                     aside = run_dir.with_name(f"{run_dir.name}-incomplete-"
                                               f"{datetime.datetime.now():%H%M%S}")
                     run_dir.rename(aside)
-                    print(f"{run_dir} has no summary; moved to {aside}", flush=True)
+                    print(f"{run_dir} is incomplete; moved to {aside}", flush=True)
                 summary = _run(["--scenario", scenario, "--law", law, "--max-time",
                                 str(max_time)], run_dir)
             shutil.copy(run_dir / "final.png", images / f"{scenario}-{law}.png")
