@@ -20,6 +20,7 @@ import rclpy
 from geometry_msgs.msg import PoseArray, Twist
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -191,8 +192,9 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:
-        print(f"robot: {error}", file=sys.stderr)
+    except (ValueError, ParameterException) as error:
+        # One readable line for a bad parameter (a wrong type too), no traceback.
+        print(f"robot: {' '.join(str(error).split())}", file=sys.stderr)
         code = 2
     finally:
         if node is not None:
