@@ -168,15 +168,19 @@ def _write_params(path: Path, node: str, values: dict) -> Path:
     return path
 
 
+# Each asks for a clean stop: Ctrl-C, `kill`, a closed terminal.
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
 class _Stop:
-    """Set by SIGINT/SIGTERM; the main loop's finally does the stopping."""
+    """Set by SIGINT/SIGTERM/SIGHUP; the main loop's finally does the stopping."""
 
     def __init__(self) -> None:
         self.event = threading.Event()
         self.signal_name = ""
 
     def install(self) -> None:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in _STOP_SIGNALS:
             signal.signal(sig, self._handler)
 
     def _handler(self, signum: int, _frame: object) -> None:
@@ -258,7 +262,7 @@ def run(options: RunOptions) -> int:
     finally:
         for guard in held:
             guard.close()
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in _STOP_SIGNALS:
             signal.signal(sig, signal.SIG_DFL)
 
 

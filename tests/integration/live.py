@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -46,7 +47,10 @@ class LiveRun:
             self.output, _ = self.process.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.close()
-            self.output, _ = self.process.communicate(timeout=30)
+            # A leftover may still hold the pipe; close() has ended what was recorded.
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self.output, _ = self.process.communicate(timeout=30)
+            raise AssertionError(f"scripts/swarm run did not exit within {timeout} s") from None
         return self.output
 
     def close(self) -> None:

@@ -22,8 +22,9 @@ pytestmark = pytest.mark.integration
 ROBOTS = "4"
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_stops_everything_cleanly(tmp_path, domain_id, sig) -> None:
+@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, False), (signal.SIGTERM, False),
+                                           (signal.SIGTERM, True)])
+def test_a_signal_stops_everything_cleanly(tmp_path, domain_id, sig, to_group) -> None:
     run = LiveRun(tmp_path / "run", "--robots", ROBOTS, "--no-stop", "--max-time", "600",
                   "--domain-id", str(domain_id), "--seed", "2")
     try:
@@ -32,7 +33,12 @@ def test_a_signal_stops_everything_cleanly(tmp_path, domain_id, sig) -> None:
         pids = run.pids()
         assert set(pids) == {"world", "discovery", "robot_0", "robot_1", "robot_2", "robot_3"}
         sent = time.monotonic()
-        os.kill(run.process.pid, sig)  # the orchestrator only, as `kill PID` or a Ctrl-C does
+        if to_group:
+            # As `kill -TERM -PGID` or a service manager does: the fork server dies with it,
+            # and the robots it forked must still be seen running and be stopped.
+            os.killpg(run.process.pid, sig)
+        else:
+            os.kill(run.process.pid, sig)  # the orchestrator only, as `kill PID` does
         if sig == signal.SIGINT:
             time.sleep(0.3)
             os.kill(run.process.pid, signal.SIGINT)  # impatient: a second Ctrl-C
