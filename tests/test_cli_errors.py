@@ -37,7 +37,7 @@ def _scenario(tmp_path: Path, content: dict | str, name: str = "bad.yaml") -> st
     ({**GOOD, "time": {"dt": 0}}, (), "scenario bad.yaml: time.dt: must be > 0, got 0"),
     (GOOD, ("--robots", "500"), "scenario bad.yaml: robots: 500 robots do not fit"),
     ("robots: [1, 2\n", (), "scenario bad.yaml: line 2: not valid YAML or JSON"),
-    (GOOD, ("--step-deadline", "-1"), "--step-deadline: must be > 0 s, got -1"),
+    (GOOD, ("--step-deadline", "-1"), "--step-deadline: must be in 0.01..600 s, got -1"),
     (GOOD, ("--domain-id", "500"), "--domain-id: must be in 0..101, got 500"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, content, args, expected) -> None:

@@ -84,11 +84,11 @@ class RunOptions:
 
 def check_options(options: RunOptions) -> None:
     """Every flag that the scenario does not check, before anything is started."""
-    positive = {"--step-deadline": options.step_deadline, "--max-wall-time":
-                options.max_wall_time}
-    for flag, value in positive.items():
-        if not (value > 0 and value < float("inf")):
-            raise OptionError(f"{flag}: must be > 0 s, got {value:g}")
+    if not 0.01 <= options.step_deadline <= 600.0:  # the world's parameter range
+        raise OptionError(f"--step-deadline: must be in 0.01..600 s, got "
+                          f"{options.step_deadline:g}")
+    if not 0 < options.max_wall_time < float("inf"):
+        raise OptionError(f"--max-wall-time: must be > 0 s, got {options.max_wall_time:g}")
     if options.domain_id is not None and not 0 <= options.domain_id <= 101:
         raise OptionError(f"--domain-id: must be in 0..101, got {options.domain_id}")
     if options.discovery_port is not None and not 1024 <= options.discovery_port <= 65535:

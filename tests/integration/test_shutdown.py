@@ -9,10 +9,12 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from swarm_cli import bagread
+from swarm_cli.procs import shm_files_of
 
 from .conftest import REPO, SWARM
 from .live import LiveRun, alive, logs_with_tracebacks
@@ -65,6 +67,7 @@ def test_clean_ends_what_a_sigkilled_orchestrator_left(tmp_path, domain_id) -> N
     try:
         run.wait_stepping()
         pids = run.pids()
+        held = shm_files_of(list(pids.values()))  # none expected: shared memory is off
         os.kill(run.process.pid, signal.SIGKILL)  # the orchestrator alone, not its group
         run.process.wait(30)
         time.sleep(1.0)
@@ -72,11 +75,33 @@ def test_clean_ends_what_a_sigkilled_orchestrator_left(tmp_path, domain_id) -> N
         clean = subprocess.run([sys.executable, str(SWARM), "clean", str(run.run_dir)],
                                cwd=REPO, capture_output=True, text=True, timeout=120)
         gone = not any(alive(p) for p in pids.values())
+        # Nor anything of the orchestrator's own group (its fork server, resource tracker).
+        deadline = time.monotonic() + 10
+        while _group(run.process.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        group_left = _group(run.process.pid)
     finally:
         run.close()
+    assert not group_left, group_left
+    assert not [p for p in held if p.exists()]
     assert clean.returncode == 0, clean.stdout + clean.stderr
     assert "ended 6 leftover process groups" in clean.stdout, clean.stdout
     assert gone
     # Asked with SIGINT first, the world closed its bag.
     assert bagread.last_frame(run.run_dir / "bag") is not None
     assert logs_with_tracebacks(run.run_dir) == []
+
+
+def _group(pgid: int) -> list[str]:
+    """Live processes of a process group, as "pid cmdline"."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            if os.getpgid(int(entry)) == pgid and alive(int(entry)):
+                command = Path(f"/proc/{entry}/cmdline").read_text()[:80]
+                found.append(f"{entry} {command}")
+        except (ProcessLookupError, OSError):
+            continue
+    return found
