@@ -415,6 +415,7 @@ def _run(options: RunOptions, held: list) -> int:
                 break
             if time.monotonic() - started > options.max_wall_time:
                 progress.say(f"wall-time limit {options.max_wall_time:.0f} s reached")
+                final_status = dict(status, finish_reason="wall-time limit")
                 break
         if stop.event.is_set():
             progress.say(f"{stop.signal_name}: stopping the swarm")
