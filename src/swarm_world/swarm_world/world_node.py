@@ -40,7 +40,7 @@ from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import BagWriter, QoSDescription
 from swarm_world.core.lockstep import StepBarrier
-from swarm_world.core.scenario import ScenarioError, load_scenario
+from swarm_world.core.scenario import ScenarioError, lattice_capacity, load_scenario
 from swarm_world.core.world import World
 
 
@@ -607,7 +607,11 @@ class WorldNode(Node):
         count = int(message.data)
         if count <= 0:
             return
+        room = lattice_capacity(self.scenario.free_space, self.scenario.spacing) - \
+            len(self.world.names)
         try:
+            if count > room:  # a typo or a rogue request must not hang the world placing them
+                raise ValueError(f"{count} more robots do not fit at d_u (room for {room})")
             new = self.world.spawn(count)
         except ValueError as error:
             self.get_logger().error(f"spawn of {count} robots refused: {error}")
