@@ -1,7 +1,8 @@
 """A rogue publisher floods /robot_0/cmd_vel with NaN, infinite and huge commands at thousands
 of messages a second, and /robot_1/detections with malformed readings: the world keeps
 stepping, follows safe commands only (no NaN pose, ever), counts and warns once a second, and
-its memory stays bounded; robot_1 drops what is malformed and keeps answering."""
+its memory stays bounded; robot_1 drops what is malformed and keeps answering. An absurd spawn
+request is refused at once."""
 
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseArray, Twist
 from rclpy.node import Node
+from std_msgs.msg import UInt32
 from swarm_msgs_py import convert, qos
 
 seconds, rate = float(sys.argv[1]), float(sys.argv[2])
@@ -50,6 +52,10 @@ bad_readings = [convert.encode_pose_array(0, frame, np.array([[math.nan, 1.0]]))
 deadline = time.monotonic() + 5
 while commands.get_subscription_count() == 0 and time.monotonic() < deadline:
     time.sleep(0.05)
+spawn = node.create_publisher(UInt32, "/swarm/spawn", qos.REQUEST_QOS)
+while spawn.get_subscription_count() == 0 and time.monotonic() < deadline + 5:
+    time.sleep(0.05)
+spawn.publish(UInt32(data=1_000_000_000))  # absurd: must be refused, not attempted
 print("matched", commands.get_subscription_count(), readings.get_subscription_count(), flush=True)
 start = time.monotonic()
 sent = 0
@@ -174,6 +180,8 @@ def test_a_rogue_flood_slows_nothing_unbounded(tmp_path, domain_id) -> None:
     robot_log = (run.run_dir / "logs" / "robot_1.log").read_text()
     dropped = [line for line in robot_log.splitlines() if "dropped a reading" in line]
     assert 3 <= len(dropped) <= FLOOD_SECONDS + 3, dropped[:5]
-    assert not [e for e in bagread.events(run.run_dir / "bag") if e.kind == "failed"]
+    events = bagread.events(run.run_dir / "bag")
+    assert not [e for e in events if e.kind == "failed"]
+    assert [e for e in events if e.kind == "spawn_rejected"]  # and the world went on
     assert logs_with_tracebacks(run.run_dir) == []
     assert not math.isnan(baseline)
