@@ -328,16 +328,24 @@ def test_errors(tmp_path: Path) -> None:
     assert info["rosbag2_bagfile_information"]["message_count"] == 0
 
 
-def test_an_unfinished_bag_is_one_readable_error(tmp_path) -> None:
+def test_a_cut_bag_is_read_up_to_its_last_complete_chunk(tmp_path) -> None:
     from swarm_cli import bagread
+    from swarm_msgs_py import convert, messages
 
     folder = tmp_path / "bag"
-    writer = BagWriter(folder)
-    writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", QoSDescription())
-    writer.write("/clock", 1, b"\x00\x01\x00\x00" + bytes(8))
-    writer._writer.finish()  # the MCAP finished ...
-    writer._stream.close()
+    writer = BagWriter(folder, chunk_size=1)  # one chunk per message
+    writer.add_topic("/swarm/roster", "diagnostic_msgs/msg/DiagnosticArray")
+    writer.add_topic("/swarm/ground_truth", "geometry_msgs/msg/PoseArray")
+    writer.write("/swarm/roster", 0, serialize_message(messages.roster_message(0, ["robot_0"])))
+    for k in range(5):
+        writer.write("/swarm/ground_truth", k, convert.encode_pose_array(k, "world",
+                                                                         [[float(k), 0.0]]))
+    writer.close()
     mcap = next(folder.glob("*.mcap"))
-    mcap.write_bytes(mcap.read_bytes()[:-40])  # ... then cut short, as by a kill mid-close
-    with pytest.raises(ValueError, match="incomplete"):
-        list(bagread.frames(folder))
+    data = mcap.read_bytes()
+    with mcap.open("rb") as stream:
+        last_chunk = make_reader(stream).get_summary().chunk_indexes[-1]
+    mcap.write_bytes(data[:last_chunk.chunk_start_offset + 20])  # killed inside the last chunk
+    frames = list(bagread.frames(folder))
+    assert [f.stamp_ns for f in frames] == [0, 1, 2, 3]
+    assert frames[-1].names == ["robot_0"] and frames[-1].xy.tolist() == [[3.0, 0.0]]

@@ -98,7 +98,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: dict) -> dict:
     if statuses:
         last = statuses[-1]
         summary["world"] = {k: last[k] for k in ("finish_reason", "steps_per_second",
-                                                 "late_answers", "discovery_time", "contacts")
+                                                 "late_answers", "discovery_time", "contacts",
+                                                 "bag_dropped")
                             if k in last}
         summary["metrics"]["contacts"] = int(float(last.get("contacts", 0)))
     frame = measured["final_frame"]

@@ -1,7 +1,10 @@
 """Reading a swarm bag back: ground truth frames, rosters, events, status, reports.
 
 Uses the ``mcap`` reader and the contract's CDR codecs (``swarm_msgs_py.convert``) for the
-per-step streams; low-rate DiagnosticArrays go through ``rclpy.serialization``.
+per-step streams; low-rate DiagnosticArrays go through ``rclpy.serialization``. A bag whose
+writer was killed (no summary, no footer) is read front to back, in file order (which is time
+order for what the world writes), up to its last complete chunk; ``scripts/swarm bag repair``
+makes it a finished bag for other tools.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
 
 from swarm_msgs_py import convert, messages, names
+from swarm_world import bag_repair
 
 
 @dataclass(frozen=True)
@@ -39,20 +43,25 @@ def mcap_path(bag: Path) -> Path:
     return files[0]
 
 
-_MAGIC = b"\x89MCAP0\r\n"
-
-
 def _messages(bag: Path, topics: list[str]) -> Iterator[tuple[str, int, bytes]]:
     path = mcap_path(bag)
+    if not bag_repair.has_footer(path):
+        wanted = set(topics)
+        scan = bag_repair.Scan(path)
+        for channel, message in scan.messages():
+            if channel.topic in wanted:
+                yield channel.topic, message.log_time, message.data
+        return
     with path.open("rb") as stream:
-        stream.seek(max(0, path.stat().st_size - len(_MAGIC)))
-        if stream.read() != _MAGIC:
-            raise ValueError(f"{path} is incomplete (no MCAP footer: its writer did not finish); "
-                             "`mcap recover` can salvage its messages")
-        stream.seek(0)
-        reader = make_reader(stream)
-        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-            yield channel.topic, message.log_time, message.data
+        try:
+            reader = make_reader(stream)
+            found = reader.iter_messages(topics=topics, log_time_order=True)
+            for _, channel, message in found:
+                yield channel.topic, message.log_time, message.data
+        except Exception as error:  # noqa: BLE001 - a damaged summary or chunk
+            raise ValueError(f"{path} is damaged ({type(error).__name__}: {error}); "
+                             "`scripts/swarm bag repair` rebuilds it from its readable part"
+                             ) from error
 
 
 def frames(bag: Path, every: int = 1) -> Iterator[Frame]:

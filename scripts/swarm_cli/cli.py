@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm_cli import procs
+from swarm_cli import bagtools, procs
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -155,6 +155,8 @@ def parser() -> argparse.ArgumentParser:
     results.add_argument("--max-time", type=float, default=300.0, help="sim s per run")
     results.add_argument("--reuse", type=Path, help="a results folder: keep its finished runs")
     results.set_defaults(handler=_results)
+
+    bagtools.register(sub)
     return top
 
 

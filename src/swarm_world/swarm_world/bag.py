@@ -9,6 +9,7 @@ them. All times are integer nanoseconds on the caller's clock (wall or simulated
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import os
@@ -28,6 +29,7 @@ ROS_DISTRO = "jazzy"
 LIBRARY = "swarm_world bag.py"
 _NO_MESSAGES_START = 2**63 - 1  # rosbag2's starting_time before any message (time_point::max)
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE, as Jazzy records it
+CHUNK_SIZE = 256 * 1024  # bytes; smaller than rosbag2's 768 KiB: a crash loses less
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 
@@ -199,7 +201,9 @@ def type_description_hash(type_name: str) -> str:
 
 
 @dataclass
-class _Topic:
+class TopicRecord:
+    """A topic of a bag: name, type, offered QoS, type hash, MCAP channel and message count."""
+
     name: str
     type_name: str
     qos: QoSDescription
@@ -213,18 +217,24 @@ class BagWriter:
 
     Use as a context manager, or call ``close()``: the MCAP summary and indexes and the final
     ``metadata.yaml`` are written then. A provisional ``metadata.yaml`` is written at open, and
-    ``flush_metadata()`` refreshes it, so a crashed writer leaves a folder ``ros2 bag reindex``
-    can repair (messages still buffered in the open chunk are lost).
+    ``flush_metadata()`` refreshes it; every full chunk goes to the file at once and ``flush()``
+    closes the open one. So a killed writer leaves a file readable up to its last complete
+    chunk, which ``swarm_world.bag_repair.repair`` (``scripts/swarm bag repair``) or
+    ``ros2 bag reindex`` turn into a finished bag. Not thread-safe: ``BagRecorder`` puts one
+    on a writer thread.
     """
 
-    def __init__(self, folder: Path, compression: str = "zstd", chunk_size: int = 1 << 20) -> None:
+    def __init__(self, folder: Path, compression: str = "zstd", chunk_size: int = CHUNK_SIZE,
+                 file_name: str | None = None) -> None:
         """Create the bag folder and start the MCAP file.
 
         Args:
             folder: bag folder; must not exist yet or be empty. Its name names the .mcap file.
             compression: MCAP chunk compression, "zstd", "lz4" or "none". This is not rosbag2's
                 whole-file compression, so metadata.yaml's compression fields stay empty.
-            chunk_size: uncompressed chunk size before a chunk is written out, bytes.
+            chunk_size: uncompressed chunk size before a chunk is written out, bytes. A writer
+                killed mid-run loses the open chunk (at most this much), see ``flush``.
+            file_name: the .mcap file's name; default ``<folder name>_0.mcap`` as rosbag2.
 
         Raises:
             ValueError: folder not empty or a file, unknown compression, bad chunk size.
@@ -238,7 +248,7 @@ class BagWriter:
         if not isinstance(chunk_size, int) or chunk_size < 1:
             raise ValueError(f"chunk_size must be a positive number of bytes, not {chunk_size!r}")
         self._folder.mkdir(parents=True, exist_ok=True)
-        self._path = self._folder / f"{self._folder.name}_0.mcap"
+        self._path = self._folder / (file_name or f"{self._folder.name}_0.mcap")
         self._stream = self._path.open("wb")
         try:
             self._writer = Writer(self._stream, chunk_size=chunk_size,
@@ -248,12 +258,13 @@ class BagWriter:
             raise ValueError(f"compression {compression!r} needs a package not installed: {err}"
                              ) from err
         self._writer.start(profile="ros2", library=LIBRARY)
-        self._topics: dict[str, _Topic] = {}
+        self._topics: dict[str, TopicRecord] = {}
         self._schemas: dict[str, int] = {}
         self._start = _NO_MESSAGES_START
         self._end = 0
         self._count = 0
         self._closed = False
+        self.custom_data: dict[str, str] = {}  # metadata.yaml custom_data (strings, as rosbag2)
         # The record rosbag2 reads back to learn the metadata version: without it, reindex of a
         # crashed file would parse the QoS names as version-8 integers and fail.
         self._writer.add_metadata("rosbag2", {"serialized_metadata": _yaml(self._metadata())})
@@ -274,7 +285,13 @@ class BagWriter:
         """Messages written so far, all topics."""
         return self._count
 
-    def add_topic(self, topic: str, type_name: str, qos: QoSDescription | None = None) -> int:
+    @property
+    def topics(self) -> list[TopicRecord]:
+        """The registered topics with their message counts so far (copies)."""
+        return [dataclasses.replace(t) for t in self._topics.values()]
+
+    def add_topic(self, topic: str, type_name: str, qos: QoSDescription | None = None,
+                  definition: str | None = None, type_hash: str | None = None) -> int:
         """Register a topic (once per topic; its type's schema once per type).
 
         Args:
@@ -282,6 +299,9 @@ class BagWriter:
             type_name: message type, e.g. "geometry_msgs/msg/PoseArray".
             qos: offered QoS; None means reliable, volatile, depth 10. Only the first
                 registration of a topic counts.
+            definition: the "ros2msg" schema text; None builds it from the installed .msg
+                files (``message_definition``). A repair passes the text the bag recorded.
+            type_hash: the RIHS01 type hash; None looks it up (``type_description_hash``).
 
         Returns:
             The MCAP channel id.
@@ -303,15 +323,15 @@ class BagWriter:
             raise ValueError(f"type name {type_name!r} is not of the form pkg/msg/Type")
         qos = qos or QoSDescription()
         if type_name not in self._schemas:
-            text = message_definition(type_name)
+            text = message_definition(type_name) if definition is None else definition
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding="ros2msg", data=text.encode("utf-8"))
-        type_hash = type_description_hash(type_name)
+        type_hash = type_description_hash(type_name) if type_hash is None else type_hash
         channel_id = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
             metadata={"offered_qos_profiles": qos.offered_qos_profiles(),
                       "topic_type_hash": type_hash})
-        self._topics[topic] = _Topic(topic, type_name, qos, type_hash, channel_id)
+        self._topics[topic] = TopicRecord(topic, type_name, qos, type_hash, channel_id)
         return channel_id
 
     def write(self, topic: str, log_time_ns: int, data: bytes,
@@ -345,14 +365,20 @@ class BagWriter:
         self._start = min(self._start, log_time_ns)
         self._end = max(self._end, log_time_ns)
 
+    def flush(self) -> None:
+        """Close the open chunk (with its message indexes) and push everything to the OS.
+
+        After this, a killed writer's file is readable up to here. Small chunks compress
+        less well, so call it every second or so, not per message.
+        """
+        self._check_open()
+        self._writer.flush()
+
     def flush_metadata(self) -> None:
         """Rewrite metadata.yaml with the counts so far and push written chunks to the OS."""
         if not self._stream.closed:
             self._stream.flush()
-        text = _yaml({"rosbag2_bagfile_information": self._metadata()}) + "\n"
-        temporary = self._folder / "metadata.yaml.tmp"
-        temporary.write_text(text)
-        os.replace(temporary, self._folder / "metadata.yaml")  # readers never see half a file
+        write_metadata_yaml(self._folder, self._metadata())
 
     def close(self) -> None:
         """Finish the MCAP file (summary, indexes) and write the final metadata.yaml. Idempotent."""
@@ -375,22 +401,48 @@ class BagWriter:
             raise ValueError(f"bag {self._folder} is already closed")
 
     def _metadata(self) -> dict[str, Any]:
-        """rosbag2's BagMetadata (Jazzy's convert<BagMetadata>::encode key order)."""
-        duration = self._end - self._start if self._count else 0
-        file_name = self._path.name
-        topics = [{"topic_metadata": {"name": t.name, "type": t.type_name,
-                                      "serialization_format": "cdr",
-                                      "offered_qos_profiles": [t.qos.profile()],
-                                      "type_description_hash": t.type_hash},
-                   "message_count": t.count} for t in self._topics.values()]
-        return {"version": METADATA_VERSION, "storage_identifier": "mcap",
-                "duration": {"nanoseconds": duration},
-                "starting_time": {"nanoseconds_since_epoch": self._start},
-                "message_count": self._count, "topics_with_message_count": topics,
-                "compression_format": "", "compression_mode": "",
-                "relative_file_paths": [file_name],
-                "files": [{"path": file_name,
-                           "starting_time": {"nanoseconds_since_epoch": self._start},
-                           "duration": {"nanoseconds": duration},
-                           "message_count": self._count}],
-                "custom_data": None, "ros_distro": ROS_DISTRO}
+        return bag_metadata(self._path.name, list(self._topics.values()), self._start, self._end,
+                            self._count, self.custom_data)
+
+
+def bag_metadata(file_name: str, topics: list[TopicRecord], start_ns: int, end_ns: int,
+                 count: int, custom_data: dict[str, str] | None = None) -> dict[str, Any]:
+    """rosbag2's BagMetadata (Jazzy's convert<BagMetadata>::encode key order).
+
+    Args:
+        file_name: the .mcap file, relative to the bag folder.
+        topics: every topic with its message count.
+        start_ns, end_ns: first and last log time, ns (start is time_point::max when empty).
+        count: messages in the bag.
+        custom_data: string pairs; empty or None is written as rosbag2 writes an empty map.
+    """
+    duration = end_ns - start_ns if count else 0
+    entries = [{"topic_metadata": {"name": t.name, "type": t.type_name,
+                                   "serialization_format": "cdr",
+                                   "offered_qos_profiles": [t.qos.profile()],
+                                   "type_description_hash": t.type_hash},
+                "message_count": t.count} for t in topics]
+    return {"version": METADATA_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start_ns},
+            "message_count": count, "topics_with_message_count": entries,
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [file_name],
+            "files": [{"path": file_name,
+                       "starting_time": {"nanoseconds_since_epoch": start_ns},
+                       "duration": {"nanoseconds": duration},
+                       "message_count": count}],
+            "custom_data": dict(custom_data) if custom_data else None, "ros_distro": ROS_DISTRO}
+
+
+def write_metadata_yaml(folder: Path, metadata: dict[str, Any]) -> None:
+    """Write ``folder/metadata.yaml`` atomically (readers never see half a file)."""
+    text = _yaml({"rosbag2_bagfile_information": metadata}) + "\n"
+    temporary = Path(folder) / "metadata.yaml.tmp"
+    temporary.write_text(text)
+    os.replace(temporary, Path(folder) / "metadata.yaml")
+
+
+def serialized_metadata(metadata: dict[str, Any]) -> str:
+    """The YAML of the MCAP ``rosbag2`` metadata record's ``serialized_metadata`` value."""
+    return _yaml(metadata)

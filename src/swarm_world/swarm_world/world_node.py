@@ -36,10 +36,11 @@ from visualization_msgs.msg import MarkerArray
 
 from swarm_msgs_py import convert, messages, names, qos
 from swarm_msgs_py.errors import MessageError
-from swarm_world.bag import BagWriter, QoSDescription
+from swarm_world.bag import QoSDescription
 from swarm_world.core.lockstep import StepBarrier
 from swarm_world.core.scenario import ScenarioError, load_scenario
 from swarm_world.core.world import World
+from swarm_world.recorder import BagRecorder
 
 
 @dataclass(frozen=True)
@@ -207,6 +208,7 @@ class WorldNode(Node):
         self.joined: set[str] = set()
         self.answered: set[str] = set()  # robots that answered at least one step
         self.doomed: set[str] = set()  # robots someone asked to kill
+        self._bag_dropped = 0
         self.bag = self._open_bag()
         self.phase = "discovery"
         self.finish_reason = ""
@@ -240,10 +242,11 @@ class WorldNode(Node):
             values[name] = self.get_parameter(name).value
         return WorldSettings(**values)
 
-    def _open_bag(self) -> BagWriter | None:
+    def _open_bag(self) -> BagRecorder | None:
         if not self.settings.bag_path:
             return None
-        bag = BagWriter(Path(self.settings.bag_path))
+        # Written on its own thread: the step only queues bytes (docs/bags.md).
+        bag = BagRecorder(Path(self.settings.bag_path))
         topics = [
             (names.CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", qos.CLOCK_QOS),
             (names.GROUND_TRUTH_TOPIC, "geometry_msgs/msg/PoseArray", qos.GROUND_TRUTH_QOS),
@@ -258,7 +261,7 @@ class WorldNode(Node):
             self._add_robot_topics(bag, name)
         return bag
 
-    def _add_robot_topics(self, bag: BagWriter, name: str) -> None:
+    def _add_robot_topics(self, bag: BagRecorder, name: str) -> None:
         types = {names.DETECTIONS: "geometry_msgs/msg/PoseArray",
                  names.BORDER: "geometry_msgs/msg/PoseArray",
                  names.CMD_VEL: "geometry_msgs/msg/Twist",
@@ -274,12 +277,26 @@ class WorldNode(Node):
         if self.bag is not None:
             self.bag.write(topic, self.world.stamp_ns if stamp_ns is None else stamp_ns, data)
 
+    def bag_dropped(self) -> int:
+        """Messages the bag dropped so far (queue full); logged once per increase."""
+        if self.bag is not None and self.bag.dropped > self._bag_dropped:
+            self._bag_dropped = self.bag.dropped
+            self.get_logger().warning(
+                f"bag: {self._bag_dropped} messages dropped so far (writer queue full"
+                f"{'' if self.bag.error is None else f'; writer failed: {self.bag.error}'})")
+        return self._bag_dropped
+
     def close_bag(self) -> None:
         if self.bag is not None:
-            self.bag.close()
-            self.get_logger().info(f"bag closed: {self.bag.folder} "
-                                   f"({self.bag.message_count} messages)")
-            self.bag = None
+            bag, self.bag = self.bag, None
+            try:
+                bag.close()
+            except (OSError, ValueError) as error:
+                self.get_logger().error(f"bag {bag.folder} could not be finished: {error}; "
+                                        f"`scripts/swarm bag repair` rebuilds it")
+            self._bag_dropped = bag.dropped
+            self.get_logger().info(f"bag closed: {bag.folder} ({bag.message_count} messages, "
+                                   f"{bag.dropped} dropped)")
 
     # -- the step --------------------------------------------------------------------------
 
@@ -528,6 +545,7 @@ class WorldNode(Node):
             "discovery_time": round(self.discovered_at - self.started_wall, 2)
             if self.discovered_at is not None else -1.0,
             "finish_reason": self.finish_reason,
+            "bag_dropped": self.bag_dropped(),
         }
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):

@@ -1,0 +1,206 @@
+"""Recording off the step path: a :class:`~swarm_world.bag.BagWriter` on its own thread.
+
+The world's step only puts ``(topic, time, bytes)`` into a bounded queue; a writer thread frames,
+indexes, compresses and writes them, closes a chunk every ``flush_period`` (so a killed world
+loses at most that much) and refreshes ``metadata.yaml`` every ``metadata_period``. When the
+queue is full the step waits up to ``block_timeout`` for room (in lockstep a slower step costs
+nothing but time), and only then drops the message. Every drop is counted, per topic, and
+reported: :attr:`BagRecorder.dropped`, and ``custom_data.dropped_messages`` in metadata.yaml and
+in the bag's ``rosbag2`` record. Times are wall seconds unless they say ns.
+"""
+
+from __future__ import annotations
+
+import collections
+import queue
+import threading
+import time
+from pathlib import Path
+
+from swarm_world.bag import BagWriter, QoSDescription, TopicRecord
+
+_STOP = object()
+_BATCH = 64  # messages written per hold of the writer lock
+
+
+class BagRecorder:
+    """A bag written by a background thread from a bounded queue of serialized messages."""
+
+    def __init__(self, folder: Path, queue_size: int = 20_000, block_timeout: float = 0.5,
+                 flush_period: float = 1.0, metadata_period: float = 5.0,
+                 **writer_options: object) -> None:
+        """Open the bag (``BagWriter(folder, **writer_options)``) and start the writer thread.
+
+        Args:
+            folder: the new bag folder.
+            queue_size: messages the queue holds (about 50 steps of 100 robots).
+            block_timeout: longest wait of ``write`` for room in a full queue, s.
+            flush_period: close the open chunk this often, s (what a crash can lose).
+            metadata_period: rewrite metadata.yaml this often, s.
+
+        Raises:
+            ValueError: as ``BagWriter``, or a non-positive size or period.
+        """
+        if queue_size < 1 or block_timeout < 0 or flush_period <= 0 or metadata_period <= 0:
+            raise ValueError("queue_size, flush_period and metadata_period must be > 0 and "
+                             "block_timeout >= 0")
+        self._writer = BagWriter(Path(folder), **writer_options)
+        self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._block_timeout = block_timeout
+        self._flush_period = flush_period
+        self._metadata_period = metadata_period
+        self._lock = threading.Lock()  # the writer: the thread's writes against add_topic
+        self._topics: set[str] = set()
+        self._dropped: collections.Counter[str] = collections.Counter()
+        self._drop_lock = threading.Lock()
+        self._error: BaseException | None = None
+        self._closed = False
+        self._writer.custom_data["dropped_messages"] = "0"
+        self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
+        self._thread.start()
+
+    @property
+    def folder(self) -> Path:
+        """The bag folder."""
+        return self._writer.folder
+
+    @property
+    def path(self) -> Path:
+        """The .mcap file."""
+        return self._writer.path
+
+    @property
+    def message_count(self) -> int:
+        """Messages written to the file so far (not those still queued)."""
+        return self._writer.message_count
+
+    @property
+    def dropped(self) -> int:
+        """Messages dropped so far because the queue stayed full (or the writer failed)."""
+        with self._drop_lock:
+            return sum(self._dropped.values())
+
+    @property
+    def dropped_by_topic(self) -> dict[str, int]:
+        with self._drop_lock:
+            return dict(self._dropped)
+
+    @property
+    def queued(self) -> int:
+        """Messages waiting for the writer thread."""
+        return self._queue.qsize()
+
+    @property
+    def error(self) -> BaseException | None:
+        """What stopped the writer thread, if anything did (its messages are then dropped)."""
+        return self._error
+
+    def add_topic(self, topic: str, type_name: str, qos: QoSDescription | None = None) -> None:
+        """Register a topic now (errors are raised here, not on the thread); see BagWriter."""
+        with self._lock:
+            self._writer.add_topic(topic, type_name, qos)
+        self._topics.add(topic)
+
+    def write(self, topic: str, log_time_ns: int, data: bytes,
+              publish_time_ns: int | None = None) -> bool:
+        """Queue one serialized message; what the step path calls. Returns False if dropped.
+
+        Args:
+            topic: a topic registered with ``add_topic``.
+            log_time_ns: record time, ns.
+            data: CDR bytes (with the encapsulation header).
+            publish_time_ns: send time, ns; defaults to ``log_time_ns``.
+
+        Raises:
+            ValueError: closed recorder or unregistered topic (a bug, not a load problem).
+        """
+        if self._closed:
+            raise ValueError(f"bag {self.folder} is already closed")
+        if topic not in self._topics:
+            raise ValueError(f"topic {topic} was not added to the bag (call add_topic first)")
+        item = (topic, log_time_ns, data, publish_time_ns)
+        if self._error is None:
+            try:
+                self._queue.put_nowait(item)
+                return True
+            except queue.Full:
+                try:
+                    self._queue.put(item, timeout=self._block_timeout)
+                    return True
+                except queue.Full:
+                    pass
+        self._count_drop(topic)
+        return False
+
+    def close(self) -> None:
+        """Write what is queued, finish the bag (summary, metadata.yaml). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._queue.put(_STOP)  # blocks until there is room: the thread is draining
+        self._thread.join()
+        with self._lock:
+            self._writer.custom_data["dropped_messages"] = str(self.dropped)
+            self._writer.close()
+
+    def topics(self) -> list[TopicRecord]:
+        with self._lock:
+            return self._writer.topics
+
+    def __enter__(self) -> BagRecorder:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def _count_drop(self, topic: str) -> None:
+        with self._drop_lock:
+            self._dropped[topic] += 1
+
+    def _run(self) -> None:
+        last_flush = last_metadata = time.monotonic()
+        while True:
+            timeout = max(0.01, last_flush + self._flush_period - time.monotonic())
+            try:
+                batch = [self._queue.get(timeout=timeout)]
+            except queue.Empty:
+                batch = []
+            while batch and batch[-1] is not _STOP and len(batch) < _BATCH:
+                try:
+                    batch.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            stop = bool(batch) and batch[-1] is _STOP
+            messages = batch[:-1] if stop else batch
+            now = time.monotonic()
+            flush = now - last_flush >= self._flush_period
+            metadata = now - last_metadata >= self._metadata_period
+            if self._error is not None:
+                for topic, *_ in messages:
+                    self._count_drop(topic)
+            else:
+                self._write(messages, flush, metadata)
+            last_flush = now if flush else last_flush
+            last_metadata = now if metadata else last_metadata
+            if stop:
+                return
+            # Let the step path have the GIL between batches: it waits for it otherwise up to
+            # the interpreter's switch interval (5 ms) each time it wakes up.
+            time.sleep(0)
+
+    def _write(self, messages: list, flush: bool, metadata: bool) -> None:
+        done = 0
+        try:
+            with self._lock:
+                for topic, log_time_ns, data, publish_time_ns in messages:
+                    self._writer.write(topic, log_time_ns, data, publish_time_ns)
+                    done += 1
+                if flush:
+                    self._writer.flush()
+                if metadata:
+                    self._writer.custom_data["dropped_messages"] = str(self.dropped)
+                    self._writer.flush_metadata()
+        except Exception as error:  # noqa: BLE001 - kept and reported; the step must go on
+            self._error = error
+            for topic, *_ in messages[done:]:
+                self._count_drop(topic)
