@@ -12,11 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from bag_checks import check_metadata_matches_mcap, mcap_ros2_messages, rosbags_counts
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from swarm_msgs_py import convert, messages, names, qos
 from swarm_world.bag import QoSDescription
@@ -109,14 +108,6 @@ def write_world_like_bag(folder: Path, steps: int = STEPS, **options) -> Counter
     return written
 
 
-def mcap_ros2_messages(path: Path) -> list:
-    """(channel, decoded message) for every message, by mcap-ros2-support's own CDR decoder."""
-    with path.open("rb") as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        return [(channel, message) for _, channel, _, message
-                in reader.iter_decoded_messages(log_time_order=True)]
-
-
 @pytest.fixture(scope="module")
 def world_bag(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Counter]:
     folder = tmp_path_factory.mktemp("world") / "bag"
@@ -132,19 +123,10 @@ def test_every_topic_is_recorded(world_bag) -> None:
 
 def test_rosbags_reads_every_topic_and_count(world_bag) -> None:
     folder, counts = world_bag
-    typestore = get_typestore(Stores.EMPTY)  # only what the bag itself describes
-    decoded: Counter[str] = Counter()
+    listed, decoded = rosbags_counts(folder)
+    assert listed == decoded == counts
     with Reader(folder) as reader:
         assert {c.topic: c.msgtype for c in reader.connections} == _types()
-        assert {c.topic: c.msgcount for c in reader.connections} == counts
-        for connection in reader.connections:
-            typestore.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
-        for connection, stamp, raw in reader.messages():
-            message = typestore.deserialize_cdr(raw, connection.msgtype)
-            decoded[connection.topic] += 1
-            if connection.topic == names.CLOCK_TOPIC:
-                assert message.clock.sec * 10**9 + message.clock.nanosec == stamp
-    assert decoded == counts
 
 
 def test_mcap_ros2_reads_every_topic_and_count(world_bag) -> None:
@@ -155,6 +137,8 @@ def test_mcap_ros2_reads_every_topic_and_count(world_bag) -> None:
         decoded[channel.topic] += 1
         if channel.topic == names.GROUND_TRUTH_TOPIC:
             truth.append(message)
+        if channel.topic == names.CLOCK_TOPIC:
+            assert message.clock.sec == len(truth) // 10
         if channel.topic.endswith("/cmd_vel"):
             assert (message.linear.x, message.angular.z) == (0.1, -0.2)
         if channel.topic == names.EVENTS_TOPIC:
@@ -167,39 +151,17 @@ def test_mcap_ros2_reads_every_topic_and_count(world_bag) -> None:
 
 def test_metadata_yaml_describes_the_mcap(world_bag) -> None:
     folder, counts = world_bag
-    info = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    with (folder / "bag_0.mcap").open("rb") as stream:
-        reader = make_reader(stream)
-        summary = reader.get_summary()
-        # rosbag2 reads every "rosbag2" record in turn: the last (written at close) counts.
-        record = [m for m in reader.iter_metadata() if m.name == "rosbag2"][-1]
-    stats = summary.statistics
-    assert stats.chunk_count > 1 and len(summary.chunk_indexes) == stats.chunk_count
-    assert all(index.message_index_length > 0 for index in summary.chunk_indexes)
-    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
-    assert info["message_count"] == stats.message_count == sum(counts.values())
-    assert info["starting_time"]["nanoseconds_since_epoch"] == stats.message_start_time
-    assert info["duration"]["nanoseconds"] == stats.message_end_time - stats.message_start_time
-    assert info["relative_file_paths"] == ["bag_0.mcap"]
-    assert info["files"][0]["message_count"] == stats.message_count
+    info = check_metadata_matches_mcap(folder)
+    assert info["message_count"] == sum(counts.values())
+    assert {t["topic_metadata"]["name"]: t["message_count"]
+            for t in info["topics_with_message_count"]} == counts
     assert info["custom_data"] == {"dropped_messages": "0"}
-    channels = {c.topic: c for c in summary.channels.values()}
-    for entry in info["topics_with_message_count"]:
-        meta = entry["topic_metadata"]
-        channel = channels[meta["name"]]
-        assert entry["message_count"] == stats.channel_message_counts[channel.id]
-        assert meta["type"] == summary.schemas[channel.schema_id].name
-        assert meta["type_description_hash"] == channel.metadata["topic_type_hash"]
-        assert meta["type_description_hash"].startswith("RIHS01_")
-        assert meta["offered_qos_profiles"] == yaml.safe_load(
-            channel.metadata["offered_qos_profiles"])
-    assert len(info["topics_with_message_count"]) == len(channels) == len(counts)
-    clock = channels[names.CLOCK_TOPIC].metadata["offered_qos_profiles"]
-    assert yaml.safe_load(clock)[0]["reliability"] == "best_effort"
-    # The rosbag2 record at the end of the file says what metadata.yaml says.
-    stored = yaml.safe_load(record.metadata["serialized_metadata"])
-    assert stored["message_count"] == info["message_count"]
-    assert stored["custom_data"] == info["custom_data"]
+    with (folder / "bag_0.mcap").open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary.statistics.chunk_count > 1
+    clock = next(c for c in summary.channels.values() if c.topic == names.CLOCK_TOPIC)
+    assert yaml.safe_load(clock.metadata["offered_qos_profiles"])[0]["reliability"] == \
+        "best_effort"
 
 
 def test_a_full_queue_blocks_briefly_then_drops_and_counts(tmp_path: Path) -> None:
