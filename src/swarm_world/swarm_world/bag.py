@@ -14,12 +14,14 @@ import functools
 import json
 import os
 import re
+import struct
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mcap.exceptions import UnsupportedCompressionError
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 # Jazzy writes version 9: QoS policies as names ("reliable"), and in metadata.yaml the offered
@@ -40,6 +42,10 @@ _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 # rosbag2's list plus "wstring", which rosbag2 forgets (it would then fall back to IDL).
 _PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
                          "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"})
+# An MCAP Message record's head: opcode 0x05, record length, channel id, sequence, log time,
+# publish time (little endian, as the spec says).
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
 _NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_NAME = re.compile(rf"({_NAME})/(?:({_NAME})/)?({_NAME})")  # pkg/Type or pkg/msg/Type
 _MAX_DEPTH = 50  # rosbag2's recursion limit; only a cyclic definition can reach it
@@ -258,6 +264,8 @@ class BagWriter:
             raise ValueError(f"compression {compression!r} needs a package not installed: {err}"
                              ) from err
         self._writer.start(profile="ros2", library=LIBRARY)
+        self._chunk_size = chunk_size
+        self._fast = self._fast_path()
         self._topics: dict[str, TopicRecord] = {}
         self._schemas: dict[str, int] = {}
         self._start = _NO_MESSAGES_START
@@ -358,12 +366,61 @@ class BagWriter:
                              f"{publish_time_ns}")
         if not isinstance(data, bytes | bytearray | memoryview):
             raise ValueError(f"message data must be bytes, not {type(data).__name__}")
-        self._writer.add_message(channel_id=entry.channel_id, log_time=int(log_time_ns),
-                                 data=bytes(data), publish_time=int(publish_time_ns))
+        if self._fast is not None:
+            self._fast_add(entry.channel_id, int(log_time_ns), bytes(data), int(publish_time_ns))
+        else:
+            self._writer.add_message(channel_id=entry.channel_id, log_time=int(log_time_ns),
+                                     data=bytes(data), publish_time=int(publish_time_ns))
         entry.count += 1
         self._count += 1
         self._start = min(self._start, log_time_ns)
         self._end = max(self._end, log_time_ns)
+
+    def _fast_path(self) -> tuple | None:
+        """The mcap 1.6 writer's chunk builder and statistics, if they are where we expect.
+
+        ``Writer.add_message`` costs about 70 us a message in Python (a record object, seven
+        small writes, a seek back for the length); appending one packed head and the data to
+        the open chunk does the same in a fraction of that. If a future mcap moves its
+        internals, this returns None and ``write`` uses the public method.
+        """
+        builder = getattr(self._writer, "_Writer__chunk_builder", None)
+        stats = getattr(self._writer, "_Writer__statistics", None)
+        finalize = getattr(self._writer, "_Writer__finalize_chunk", None)
+        buffer = getattr(getattr(builder, "record_writer", None), "_buffer", None)
+        needed = ("message_indices", "num_messages", "message_start_time", "message_end_time")
+        if (builder is None or stats is None or finalize is None or buffer is None
+                or not all(hasattr(builder, n) for n in needed)
+                or not hasattr(stats, "channel_message_counts")):
+            return None
+        return builder, stats, finalize
+
+    def _fast_add(self, channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
+        """What ``Writer.add_message`` does for a chunked file, with one pack per message."""
+        builder, stats, finalize = self._fast
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if builder.num_messages == 0 or log_time < builder.message_start_time:
+            builder.message_start_time = log_time
+        if log_time > builder.message_end_time:
+            builder.message_end_time = log_time
+        buffer = builder.record_writer._buffer  # replaced by a new one after every chunk
+        offset = buffer.tell()
+        index = builder.message_indices.get(channel_id)
+        if index is None:
+            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                       records=[])
+        index.records.append((log_time, offset))
+        builder.num_messages += 1
+        buffer.write(_MESSAGE_HEAD.pack(0x05, _MESSAGE_FIELDS + len(data), channel_id, 0,
+                                        log_time, publish_time))
+        buffer.write(data)
+        if offset + 31 + len(data) > self._chunk_size:
+            finalize()
 
     def flush(self) -> None:
         """Close the open chunk (with its message indexes) and push everything to the OS.

@@ -1,33 +1,41 @@
 """Recording off the step path: a :class:`~swarm_world.bag.BagWriter` on its own thread.
 
-The world's step only puts ``(topic, time, bytes)`` into a bounded queue; a writer thread frames,
-indexes, compresses and writes them, closes a chunk every ``flush_period`` (so a killed world
-loses at most that much) and refreshes ``metadata.yaml`` every ``metadata_period``. When the
-queue is full the step waits up to ``block_timeout`` for room (in lockstep a slower step costs
-nothing but time), and only then drops the message. Every drop is counted, per topic, and
-reported: :attr:`BagRecorder.dropped`, and ``custom_data.dropped_messages`` in metadata.yaml and
-in the bag's ``rosbag2`` record. Times are wall seconds unless they say ns.
+The world's step only appends ``(topic, time, bytes)`` to a bounded queue (a deque: no lock, no
+wake-up, well under a microsecond); a writer thread frames, indexes, compresses and writes them,
+closes a chunk every ``flush_period`` (so a killed world loses at most that much) and refreshes
+``metadata.yaml`` every ``metadata_period``.
+
+The thread and the step share one interpreter lock, so the thread works when the step does
+not: it waits until nothing was queued for ``quiet`` s (the world is waiting for the robots),
+then writes in small batches and yields between them, so a step that starts meanwhile waits
+for at most one batch. Only a message that waited 0.2 s, or a backlog of half the queue, makes
+it write regardless.
+
+When the queue is full the step waits up to ``block_timeout`` for room (in lockstep a slower
+step costs nothing but time), and only then drops the message. Every drop is counted, per
+topic, and reported: :attr:`BagRecorder.dropped`, and ``custom_data.dropped_messages`` in
+metadata.yaml and in the bag's ``rosbag2`` record. Times are wall seconds unless they say ns.
 """
 
 from __future__ import annotations
 
 import collections
-import queue
 import threading
 import time
 from pathlib import Path
 
 from swarm_world.bag import BagWriter, QoSDescription, TopicRecord
 
-_STOP = object()
-_BATCH = 64  # messages written per hold of the writer lock
+_BATCH = 16  # messages per hold of the writer lock: about 0.2 ms of work
+_POLL = 0.001  # s between looks at the queue while the step is busy or nothing is queued
+_LATENCY = 0.2  # s a message may wait for a pause of the step before it is written anyway
 
 
 class BagRecorder:
     """A bag written by a background thread from a bounded queue of serialized messages."""
 
     def __init__(self, folder: Path, queue_size: int = 20_000, block_timeout: float = 0.5,
-                 flush_period: float = 1.0, metadata_period: float = 5.0,
+                 flush_period: float = 1.0, metadata_period: float = 5.0, quiet: float = 0.002,
                  **writer_options: object) -> None:
         """Open the bag (``BagWriter(folder, **writer_options)``) and start the writer thread.
 
@@ -37,6 +45,7 @@ class BagRecorder:
             block_timeout: longest wait of ``write`` for room in a full queue, s.
             flush_period: close the open chunk this often, s (what a crash can lose).
             metadata_period: rewrite metadata.yaml this often, s.
+            quiet: write once nothing was queued for this long, s.
 
         Raises:
             ValueError: as ``BagWriter``, or a non-positive size or period.
@@ -45,7 +54,11 @@ class BagRecorder:
             raise ValueError("queue_size, flush_period and metadata_period must be > 0 and "
                              "block_timeout >= 0")
         self._writer = BagWriter(Path(folder), **writer_options)
-        self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._queue: collections.deque = collections.deque()
+        self._capacity = queue_size
+        self._quiet = quiet
+        self._last_put = 0.0
+        self._stop = threading.Event()
         self._block_timeout = block_timeout
         self._flush_period = flush_period
         self._metadata_period = metadata_period
@@ -88,7 +101,7 @@ class BagRecorder:
     @property
     def queued(self) -> int:
         """Messages waiting for the writer thread."""
-        return self._queue.qsize()
+        return len(self._queue)
 
     @property
     def error(self) -> BaseException | None:
@@ -119,16 +132,15 @@ class BagRecorder:
         if topic not in self._topics:
             raise ValueError(f"topic {topic} was not added to the bag (call add_topic first)")
         item = (topic, log_time_ns, data, publish_time_ns)
-        if self._error is None:
-            try:
-                self._queue.put_nowait(item)
-                return True
-            except queue.Full:
-                try:
-                    self._queue.put(item, timeout=self._block_timeout)
-                    return True
-                except queue.Full:
-                    pass
+        pending = self._queue
+        if self._error is None and len(pending) >= self._capacity:
+            deadline = time.monotonic() + self._block_timeout
+            while len(pending) >= self._capacity and time.monotonic() < deadline:
+                time.sleep(_POLL)  # releases the interpreter to the writer thread
+        if self._error is None and len(pending) < self._capacity:
+            pending.append(item)  # atomic: the writer thread pops from the other end
+            self._last_put = time.perf_counter()
+            return True
         self._count_drop(topic)
         return False
 
@@ -137,7 +149,7 @@ class BagRecorder:
         if self._closed:
             return
         self._closed = True
-        self._queue.put(_STOP)  # blocks until there is room: the thread is draining
+        self._stop.set()
         self._thread.join()
         with self._lock:
             self._writer.custom_data["dropped_messages"] = str(self.dropped)
@@ -158,49 +170,53 @@ class BagRecorder:
             self._dropped[topic] += 1
 
     def _run(self) -> None:
-        last_flush = last_metadata = time.monotonic()
+        pending = self._queue
+        last_flush = last_metadata = last_empty = time.monotonic()
         while True:
-            timeout = max(0.01, last_flush + self._flush_period - time.monotonic())
-            try:
-                batch = [self._queue.get(timeout=timeout)]
-            except queue.Empty:
-                batch = []
-            while batch and batch[-1] is not _STOP and len(batch) < _BATCH:
-                try:
-                    batch.append(self._queue.get_nowait())
-                except queue.Empty:
-                    break
-            stop = bool(batch) and batch[-1] is _STOP
-            messages = batch[:-1] if stop else batch
             now = time.monotonic()
-            flush = now - last_flush >= self._flush_period
-            metadata = now - last_metadata >= self._metadata_period
-            if self._error is not None:
-                for topic, *_ in messages:
-                    self._count_drop(topic)
-            else:
-                self._write(messages, flush, metadata)
-            last_flush = now if flush else last_flush
-            last_metadata = now if metadata else last_metadata
-            if stop:
+            if not pending:
+                last_empty = now
+            stopping = self._stop.is_set()
+            idle = time.perf_counter() - self._last_put >= self._quiet
+            # Never idle (a producer that never pauses): write anyway once the oldest message
+            # has waited _LATENCY, or the queue is half full.
+            overdue = now - last_empty >= _LATENCY or len(pending) >= self._capacity // 2
+            if pending and (idle or stopping or overdue):
+                batch = [pending.popleft() for _ in range(min(_BATCH, len(pending)))]
+                if self._error is None:
+                    self._write(batch)
+                else:
+                    for topic, *_ in batch:
+                        self._count_drop(topic)
+                time.sleep(0)  # yield: a step that wants the interpreter gets it now
+            elif stopping:
                 return
-            # Let the step path have the GIL between batches: it waits for it otherwise up to
-            # the interpreter's switch interval (5 ms) each time it wakes up.
-            time.sleep(0)
+            else:
+                time.sleep(_POLL)
+            if self._error is None and now - last_flush >= self._flush_period:
+                last_flush = now
+                metadata = now - last_metadata >= self._metadata_period
+                last_metadata = now if metadata else last_metadata
+                self._flush(metadata)
 
-    def _write(self, messages: list, flush: bool, metadata: bool) -> None:
+    def _write(self, batch: list) -> None:
         done = 0
         try:
             with self._lock:
-                for topic, log_time_ns, data, publish_time_ns in messages:
+                for topic, log_time_ns, data, publish_time_ns in batch:
                     self._writer.write(topic, log_time_ns, data, publish_time_ns)
                     done += 1
-                if flush:
-                    self._writer.flush()
+        except Exception as error:  # noqa: BLE001 - kept and reported; the step must go on
+            self._error = error
+            for topic, *_ in batch[done:]:
+                self._count_drop(topic)
+
+    def _flush(self, metadata: bool) -> None:
+        try:
+            with self._lock:
+                self._writer.flush()
                 if metadata:
                     self._writer.custom_data["dropped_messages"] = str(self.dropped)
                     self._writer.flush_metadata()
-        except Exception as error:  # noqa: BLE001 - kept and reported; the step must go on
+        except Exception as error:  # noqa: BLE001 - kept and reported
             self._error = error
-            for topic, *_ in messages[done:]:
-                self._count_drop(topic)
