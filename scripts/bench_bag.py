@@ -13,13 +13,17 @@ ground truth, markers every 10 steps and a status every 5; then it waits ``--idl
 ROS system the world waits for the robots' answers: 0.25-0.4 s per step at 100 robots, see
 docs/results.md; the writer thread works in that time); then it encodes and records every
 robot's ``cmd_vel`` and ``neighbours``, sets the commands and integrates. The time of the
-world's work (not the idle wait) is measured per step. Modes alternate, ``--repeats`` times,
-so that a load change on the machine falls on all of them. No ROS graph, no DDS.
+world's work (not the idle wait) is measured per step, as wall time (what the step takes,
+waits for the interpreter lock included) and as the main thread's CPU time (its own work,
+whatever else the machine runs); and the whole process's CPU time per step, the writer thread
+and the close included. Modes alternate, ``--repeats`` times, so that a load change on
+the machine falls on all of them. No ROS graph, no DDS.
 """
 
 from __future__ import annotations
 
 import argparse
+import pickle
 import statistics
 import sys
 import tempfile
@@ -75,6 +79,7 @@ def run(mode: str, scenario, replies, idle: float, folder: Path) -> dict:
     robots = list(world.names)
     frames = {n: names.base_link_frame(n) for n in robots}
     topics = {n: {t: names.robot_topic(n, t) for t in TYPES} for n in robots}
+    process_began = time.process_time()
     bag = open_bag(mode, folder, robots)
 
     def record(topic: str, data: bytes, stamp: int) -> None:
@@ -82,9 +87,10 @@ def run(mode: str, scenario, replies, idle: float, folder: Path) -> dict:
             bag.write(topic, stamp, data)
 
     step_times = []
-    written = 0
+    cpu_times = []
     for step, reply in enumerate(replies):
         began = time.perf_counter()
+        cpu = time.thread_time()
         stamp = world.stamp_ns
         record(names.CLOCK_TOPIC, convert.encode_clock(stamp), stamp)
         for name, reading in world.sense().items():
@@ -104,8 +110,10 @@ def run(mode: str, scenario, replies, idle: float, folder: Path) -> dict:
             record(names.STATUS_TOPIC, serialize_message(messages.status_message(
                 stamp, {"phase": "running", "step": step})), stamp)
         first = time.perf_counter() - began
+        first_cpu = time.thread_time() - cpu
         time.sleep(idle)  # the robots think
         began = time.perf_counter()
+        cpu = time.thread_time()
         for name, (u, omega, chosen) in zip(robots, reply, strict=True):
             record(topics[name][names.CMD_VEL], convert.encode_twist(u, omega), stamp)
             record(topics[name][names.NEIGHBOURS],
@@ -113,7 +121,7 @@ def run(mode: str, scenario, replies, idle: float, folder: Path) -> dict:
             world.set_command(name, u, omega)
         world.advance()
         step_times.append(first + time.perf_counter() - began)
-        written += 4 + 4 * len(robots)
+        cpu_times.append(first_cpu + time.thread_time() - cpu)
     began = time.perf_counter()
     dropped = 0
     if bag is not None:
@@ -122,7 +130,9 @@ def run(mode: str, scenario, replies, idle: float, folder: Path) -> dict:
         size = bag.path.stat().st_size
     else:
         size = 0
-    return {"step_ms": [1000 * t for t in step_times], "close_s": time.perf_counter() - began,
+    return {"step_ms": [1000 * t for t in step_times], "cpu_ms": [1000 * t for t in cpu_times],
+            "close_s": time.perf_counter() - began,
+            "process_cpu_ms": 1000 * (time.process_time() - process_began) / len(replies),
             "dropped": dropped, "bytes": size}
 
 
@@ -134,11 +144,20 @@ def main() -> int:
     parser.add_argument("--idle", type=float, default=0.1,
                         help="wall s per step the world waits for the robots (default 0.1)")
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--answers", type=Path,
+                        help="keep the robots' answers in this pickle (reused if it exists)")
     args = parser.parse_args()
     scenario = load_scenario(resolve_scenario(args.scenario)).with_overrides(robots=args.robots)
     began = time.perf_counter()
-    replies = answers(scenario, args.steps)
-    print(f"{args.robots} robots, {args.steps} steps: answers computed in "
+    if args.answers and args.answers.exists():
+        replies = pickle.loads(args.answers.read_bytes())[:args.steps]
+    else:
+        replies = answers(scenario, args.steps)
+        if args.answers:
+            args.answers.write_bytes(pickle.dumps(replies))
+    if len(replies) < args.steps or len(replies[0]) != args.robots:
+        raise SystemExit(f"bench_bag: {args.answers} holds another run; delete it")
+    print(f"{args.robots} robots, {args.steps} steps: answers ready in "
           f"{time.perf_counter() - began:.0f} s; idle {args.idle} s per step", flush=True)
     results: dict[str, list[dict]] = {"off": [], "inline": [], "thread": []}
     with tempfile.TemporaryDirectory() as scratch:
@@ -148,18 +167,26 @@ def main() -> int:
                              Path(scratch) / f"{mode}{repeat}")
                 results[mode].append(result)
                 print(f"  {mode:6s} run {repeat + 1}: median step "
-                      f"{statistics.median(result['step_ms']):.2f} ms", flush=True)
-    base = statistics.median([t for r in results["off"] for t in r["step_ms"]])
+                      f"{statistics.median(result['step_ms']):.2f} ms wall, "
+                      f"{statistics.median(result['cpu_ms']):.2f} ms CPU", flush=True)
+    def median(mode: str, key: str) -> float:
+        return statistics.median([t for r in results[mode] for t in r[key]])
+
     print(f"\nworld step work (sense, encode, record, integrate), {args.robots} robots, "
-          f"{len(replies[0][0]) and 4 * args.robots + 4} messages per step:")
-    print("mode    median ms  mean ms  p95 ms  vs off   close s  dropped  MB")
+          f"{4 * args.robots + 4} messages per step, {args.repeats} x {args.steps} steps a mode:")
+    print("mode    wall median ms  p95 ms  vs off   CPU median ms  vs off   process CPU ms  "
+          "close s  dropped  MB")
     for mode, runs in results.items():
-        times = [t for r in runs for t in r["step_ms"]]
-        median = statistics.median(times)
-        p95 = float(np.percentile(times, 95))
-        print(f"{mode:7s} {median:9.2f} {statistics.fmean(times):8.2f} {p95:7.2f} "
-              f"{100 * (median / base - 1):+6.1f}%  {max(r['close_s'] for r in runs):7.2f} "
-              f"{sum(r['dropped'] for r in runs):8d} {runs[-1]['bytes'] / 1e6:5.1f}")
+        wall = median(mode, "step_ms")
+        cpu = median(mode, "cpu_ms")
+        p95 = float(np.percentile([t for r in runs for t in r["step_ms"]], 95))
+        wall_change = 100 * (wall / median("off", "step_ms") - 1)
+        cpu_change = 100 * (cpu / median("off", "cpu_ms") - 1)
+        print(f"{mode:7s} {wall:14.2f} {p95:7.2f} {wall_change:+6.1f}%"
+              f" {cpu:14.2f} {cpu_change:+6.1f}%"
+              f" {statistics.median(r['process_cpu_ms'] for r in runs):15.2f}"
+              f" {max(r['close_s'] for r in runs):9.2f} {sum(r['dropped'] for r in runs):8d}"
+              f" {runs[-1]['bytes'] / 1e6:5.1f}")
     return 0
 
 

@@ -38,7 +38,7 @@ def killed_run(tmp_path_factory, domain_id):
     run_dir = tmp_path_factory.mktemp("sigkill") / "run"
     bag = run_dir / "bag"
     run = subprocess.Popen([sys.executable, str(SWARM), "run", "--robots", str(ROBOTS),
-                            "--seed", "2", "--max-time", "3000", "--no-stop", "--quiet",
+                            "--seed", "2", "--max-time", "3000", "--no-stop",
                             "--run-dir", str(run_dir), "--domain-id", str(domain_id)],
                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            text=True, start_new_session=True)

@@ -131,14 +131,14 @@ class BagRecorder:
             raise ValueError(f"bag {self.folder} is already closed")
         if topic not in self._topics:
             raise ValueError(f"topic {topic} was not added to the bag (call add_topic first)")
-        item = (topic, log_time_ns, data, publish_time_ns)
         pending = self._queue
-        if self._error is None and len(pending) >= self._capacity:
+        if len(pending) >= self._capacity and self._error is None:
             deadline = time.monotonic() + self._block_timeout
             while len(pending) >= self._capacity and time.monotonic() < deadline:
                 time.sleep(_POLL)  # releases the interpreter to the writer thread
-        if self._error is None and len(pending) < self._capacity:
-            pending.append(item)  # atomic: the writer thread pops from the other end
+        if len(pending) < self._capacity and self._error is None:
+            # deque.append is atomic: the writer thread pops from the other end, no lock.
+            pending.append((topic, log_time_ns, data, publish_time_ns))
             self._last_put = time.perf_counter()
             return True
         self._count_drop(topic)
