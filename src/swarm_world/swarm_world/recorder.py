@@ -20,6 +20,7 @@ metadata.yaml and in the bag's ``rosbag2`` record. Times are wall seconds unless
 from __future__ import annotations
 
 import collections
+import sys
 import threading
 import time
 from pathlib import Path
@@ -36,7 +37,7 @@ class BagRecorder:
 
     def __init__(self, folder: Path, queue_size: int = 20_000, block_timeout: float = 0.5,
                  flush_period: float = 1.0, metadata_period: float = 5.0, quiet: float = 0.002,
-                 **writer_options: object) -> None:
+                 switch_interval: float | None = 0.05, **writer_options: object) -> None:
         """Open the bag (``BagWriter(folder, **writer_options)``) and start the writer thread.
 
         Args:
@@ -46,6 +47,11 @@ class BagRecorder:
             flush_period: close the open chunk this often, s (what a crash can lose).
             metadata_period: rewrite metadata.yaml this often, s.
             quiet: write once nothing was queued for this long, s.
+            switch_interval: set the interpreter's switch interval (process-wide) to this, s,
+                so that the writer thread, waking up while the step runs, waits for the step to
+                block instead of preempting it after the default 5 ms (which on a loaded
+                machine can cost the step its CPU slot). The writer itself yields after every
+                batch. ``close`` restores the previous interval. None leaves it alone.
 
         Raises:
             ValueError: as ``BagWriter``, or a non-positive size or period.
@@ -54,6 +60,10 @@ class BagRecorder:
             raise ValueError("queue_size, flush_period and metadata_period must be > 0 and "
                              "block_timeout >= 0")
         self._writer = BagWriter(Path(folder), **writer_options)
+        self._previous_interval = sys.getswitchinterval()
+        self._switch_interval = switch_interval
+        if switch_interval is not None:
+            sys.setswitchinterval(switch_interval)
         self._queue: collections.deque = collections.deque()
         self._capacity = queue_size
         self._quiet = quiet
@@ -151,11 +161,15 @@ class BagRecorder:
         self._closed = True
         self._stop.set()
         self._thread.join()
+        if self._switch_interval is not None:
+            sys.setswitchinterval(self._previous_interval)
         with self._lock:
             self._writer.custom_data["dropped_messages"] = str(self.dropped)
             self._writer.close()
 
+    @property
     def topics(self) -> list[TopicRecord]:
+        """The registered topics with the counts written so far (copies)."""
         with self._lock:
             return self._writer.topics
 
