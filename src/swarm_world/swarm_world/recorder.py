@@ -28,7 +28,8 @@ from pathlib import Path
 from swarm_world.bag import BagWriter, QoSDescription, TopicRecord
 
 _BATCH = 16  # messages per hold of the writer lock: about 0.2 ms of work
-_POLL = 0.001  # s between looks at the queue while the step is busy or nothing is queued
+_POLL = 0.0005  # s, shortest sleep of the writer thread while the step is busy
+_IDLE_POLL = 0.01  # s between looks at an empty queue (latency of the first write)
 _LATENCY = 0.2  # s a message may wait for a pause of the step before it is written anyway
 
 
@@ -69,6 +70,7 @@ class BagRecorder:
         self._quiet = quiet
         self._last_put = 0.0
         self._stop = threading.Event()
+        self._wake = threading.Event()  # set by close; the writer polls an empty queue
         self._block_timeout = block_timeout
         self._flush_period = flush_period
         self._metadata_period = metadata_period
@@ -160,6 +162,7 @@ class BagRecorder:
             return
         self._closed = True
         self._stop.set()
+        self._wake.set()
         self._thread.join()
         if self._switch_interval is not None:
             sys.setswitchinterval(self._previous_interval)
@@ -191,11 +194,11 @@ class BagRecorder:
             if not pending:
                 last_empty = now
             stopping = self._stop.is_set()
-            idle = time.perf_counter() - self._last_put >= self._quiet
+            since_put = time.perf_counter() - self._last_put
             # Never idle (a producer that never pauses): write anyway once the oldest message
             # has waited _LATENCY, or the queue is half full.
             overdue = now - last_empty >= _LATENCY or len(pending) >= self._capacity // 2
-            if pending and (idle or stopping or overdue):
+            if pending and (since_put >= self._quiet or stopping or overdue):
                 batch = [pending.popleft() for _ in range(min(_BATCH, len(pending)))]
                 if self._error is None:
                     self._write(batch)
@@ -203,10 +206,16 @@ class BagRecorder:
                     for topic, *_ in batch:
                         self._count_drop(topic)
                 time.sleep(0)  # yield: a step that wants the interpreter gets it now
+            elif pending:
+                time.sleep(max(self._quiet - since_put, _POLL))  # the step is busy
             elif stopping:
                 return
             else:
-                time.sleep(_POLL)
+                # Nothing queued: look again in _IDLE_POLL. Not woken by a put: waking the
+                # writer as a burst of the step begins measurably slowed the step.
+                if not self._stop.is_set():
+                    self._wake.wait(min(_IDLE_POLL, max(_POLL, last_flush + self._flush_period
+                                                        - now)))
             if self._error is None and now - last_flush >= self._flush_period:
                 last_flush = now
                 metadata = now - last_metadata >= self._metadata_period
