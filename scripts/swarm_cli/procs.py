@@ -42,12 +42,17 @@ def process_start_time(pid: int) -> int | None:
 
 
 def _robot_process(argv: list[str], env: dict[str, str], log_path: str, niceness: int,
-                   gate: str) -> None:
+                   gate: str, netns: str | None = None) -> None:
     """Body of a forked robot: own session, own log and environment, then the node's main().
 
     It waits for the file ``gate`` first: robots start their ROS side only once all are forked,
-    so that a hundred starting robots do not starve the fork server of CPU.
+    so that a hundred starting robots do not starve the fork server of CPU. With ``netns`` it
+    first enters that network namespace (a test host, ``swarm_cli.hosts``), before any socket.
     """
+    if netns:
+        from swarm_cli import hosts
+
+        hosts.enter(netns)
     os.setsid()
     log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
     os.dup2(log, 1)
@@ -126,12 +131,16 @@ class ProcessSet:
     killed: set[str] = field(default_factory=set)  # failures injected on purpose
     _forkserver: multiprocessing.context.BaseContext | None = None
 
-    def start(self, name: str, argv: list[str], env: dict[str, str]) -> Child:
-        """A child process: ``python -m ...`` in its own session, output to logs/<name>.log."""
+    def start(self, name: str, argv: list[str], env: dict[str, str],
+              netns: str | None = None) -> Child:
+        """A child process: ``python -m ...`` in its own session, output to logs/<name>.log;
+        inside network namespace ``netns`` if given (``ip netns exec`` execs in place: the PID
+        is the Python process's)."""
         log = self.run_dir / "logs" / f"{name}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
+        prefix = ["ip", "netns", "exec", netns] if netns else []
         with log.open("ab") as output:
-            popen = subprocess.Popen([sys.executable, *argv], env=env, stdout=output,
+            popen = subprocess.Popen([*prefix, sys.executable, *argv], env=env, stdout=output,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                      start_new_session=True)
         child = Child(name, popen.pid, log, time.monotonic(), process_start_time(popen.pid),
@@ -141,8 +150,9 @@ class ProcessSet:
         return child
 
     def start_robot(self, name: str, argv: list[str], env: dict[str, str],
-                    niceness: int = 0) -> Child:
-        """A robot forked from the fork server (started on first use)."""
+                    niceness: int = 0, netns: str | None = None) -> Child:
+        """A robot forked from the fork server (started on first use), in network namespace
+        ``netns`` if given."""
         if self._forkserver is None:
             self._forkserver = multiprocessing.get_context("forkserver")
             self._forkserver.set_forkserver_preload(_ROBOT_PRELOAD)
@@ -150,7 +160,7 @@ class ProcessSet:
         log.parent.mkdir(parents=True, exist_ok=True)
         process = self._forkserver.Process(target=_robot_process, name=name,
                                            args=(argv, env, str(log), niceness,
-                                                 str(self.gate)))
+                                                 str(self.gate), netns))
         process.start()
         previous = self.children.get(name)
         child = Child(name, process.pid, log, time.monotonic(), process_start_time(process.pid),

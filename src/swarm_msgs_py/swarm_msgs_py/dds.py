@@ -25,6 +25,11 @@ What the profiles pin down:
 
 The server's port is chosen per run (a free UDP port on 127.0.0.1, unless given), so that runs,
 tests and a user's other ROS work never meet.
+
+Test hosts (``scripts/swarm run --hosts K``, ``docs/hosts.md``): every process then lives in a
+network namespace of its own test host, and its profiles white-list that host's test address
+instead of 127.0.0.1 (``address``), with the discovery server at host 0's test address
+(``server_address``). Loopback stays the default.
 """
 
 from __future__ import annotations
@@ -63,11 +68,15 @@ class DdsConfig:
             ephemeral port range).
         server_port: UDP port of the discovery server on 127.0.0.1.
         profile_dir: folder holding the three XML profiles.
+        address: the only IPv4 address this process's DDS binds and sends from.
+        server_address: where the discovery server listens.
     """
 
     domain_id: int
     server_port: int
     profile_dir: Path
+    address: str = LOOPBACK
+    server_address: str = LOOPBACK
 
     def __post_init__(self) -> None:
         if not 0 <= self.domain_id <= 101:
@@ -90,12 +99,12 @@ def free_udp_port() -> int:
         return probe.getsockname()[1]
 
 
-def _transport() -> str:
+def _transport(address: str) -> str:
     return f"""  <transport_descriptors>
     <transport_descriptor>
       <transport_id>swarm_loopback_udp</transport_id>
       <type>UDPv4</type>
-      <interfaceWhiteList><address>{LOOPBACK}</address></interfaceWhiteList>
+      <interfaceWhiteList><address>{address}</address></interfaceWhiteList>
       <sendBufferSize>{SOCKET_BUFFER_BYTES}</sendBufferSize>
       <receiveBufferSize>{SOCKET_BUFFER_BYTES}</receiveBufferSize>
     </transport_descriptor>
@@ -111,23 +120,28 @@ def _endpoints() -> str:
   </data_reader>"""
 
 
-def _locator(port: int) -> str:
-    return (f"<metatrafficUnicastLocatorList><locator><udpv4><address>{LOOPBACK}</address>"
+def _locator(port: int, address: str = LOOPBACK) -> str:
+    return (f"<metatrafficUnicastLocatorList><locator><udpv4><address>{address}</address>"
             f"<port>{port}</port></udpv4></locator></metatrafficUnicastLocatorList>")
 
 
-def profile_xml(role: str, server_port: int) -> str:
-    """The Fast DDS XML profile of one role."""
+def profile_xml(role: str, server_port: int, address: str = LOOPBACK,
+                server_address: str = LOOPBACK) -> str:
+    """The Fast DDS XML profile of one role, bound to ``address`` only."""
     if role == "server":
         prefix = f"\n      <prefix>{SERVER_PREFIX}</prefix>"
         discovery = "<discoveryProtocol>SERVER</discoveryProtocol>"
-        listen = "\n        " + _locator(server_port)
+        if server_address != address:
+            raise ValueError(f"the discovery server listens on its own address: "
+                             f"server_address {server_address} != address {address}")
+        listen = "\n        " + _locator(server_port, server_address)
     elif role in ("client", "super_client"):
         prefix = ""
         protocol = "CLIENT" if role == "client" else "SUPER_CLIENT"
         discovery = (f"<discoveryProtocol>{protocol}</discoveryProtocol>"
                      f"<discoveryServersList><RemoteServer prefix=\"{SERVER_PREFIX}\">"
-                     f"{_locator(server_port)}</RemoteServer></discoveryServersList>")
+                     f"{_locator(server_port, server_address)}</RemoteServer>"
+                     f"</discoveryServersList>")
         listen = ""
     else:
         raise ValueError(f"unknown DDS role {role!r}; expected one of {ROLES}")
@@ -135,7 +149,7 @@ def profile_xml(role: str, server_port: int) -> str:
 <!-- Written by swarm_msgs_py.dds for role '{role}'; see that module for why. -->
 <dds>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-{_transport()}
+{_transport(address)}
   <participant profile_name="swarm_{role}" is_default_profile="true">
     <rtps>{prefix}
       <userTransports><transport_id>swarm_loopback_udp</transport_id></userTransports>
@@ -152,12 +166,22 @@ def profile_xml(role: str, server_port: int) -> str:
 """
 
 
-def write_profiles(profile_dir: Path, domain_id: int, server_port: int | None = None) -> DdsConfig:
-    """Write the server, client and super-client profiles of a swarm into ``profile_dir``."""
-    config = DdsConfig(domain_id, server_port or free_udp_port(), Path(profile_dir).resolve())
+def write_profiles(profile_dir: Path, domain_id: int, server_port: int | None = None,
+                   address: str = LOOPBACK, server_address: str = LOOPBACK) -> DdsConfig:
+    """Write the server, client and super-client profiles of a swarm into ``profile_dir``.
+
+    ``address`` is the one address the processes using these profiles bind (127.0.0.1, or a
+    test host's address); ``server_address`` is the discovery server's. The server profile is
+    written only where the server lives (``address == server_address``).
+    """
+    config = DdsConfig(domain_id, server_port or free_udp_port(), Path(profile_dir).resolve(),
+                       address, server_address)
     config.profile_dir.mkdir(parents=True, exist_ok=True)
     for role in ROLES:
-        config.profile(role).write_text(profile_xml(role, config.server_port))
+        if role == "server" and address != server_address:
+            continue
+        config.profile(role).write_text(profile_xml(role, config.server_port, address,
+                                                    server_address))
     return config
 
 
@@ -192,7 +216,7 @@ def shell_exports(config: DdsConfig) -> str:
 export ROS_DOMAIN_ID={config.domain_id}
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export FASTRTPS_DEFAULT_PROFILES_FILE={config.profile('super_client')}
-export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT   # the profile confines DDS to 127.0.0.1
+export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT   # the profile confines DDS to {config.address}
 unset {' '.join(_CONFLICTING)}
 ros2 daemon stop >/dev/null 2>&1 || true
 """
