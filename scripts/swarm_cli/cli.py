@@ -20,10 +20,15 @@ def _clean(args: argparse.Namespace) -> int:
 
     folders = [Path(p) for p in args.run_dirs] or sorted(p for p in RUNS.glob("*") if p.is_dir()
                                                           and not p.is_symlink())
+    from swarm_cli import hosts
+
     for folder in folders:
         ended = procs.clean(folder)
         if ended:
             print(f"{folder}: killed {len(ended)} leftover process groups: {' '.join(ended)}")
+        removed = hosts.clean(folder)
+        if removed:
+            print(f"{folder}: removed leftover test hosts: {' '.join(removed)}")
     return 0
 
 
@@ -67,6 +72,12 @@ def _spawn(args: argparse.Namespace) -> int:
     from swarm_cli import control
 
     return control.spawn(_latest(args.run_dir), args.count)
+
+
+def _link(args: argparse.Namespace) -> int:
+    from swarm_cli import control
+
+    return control.set_host_link(_latest(args.run_dir), args.host, args.command == "restore")
 
 
 def _fig9(args: argparse.Namespace) -> int:
@@ -119,6 +130,12 @@ def parser() -> argparse.ArgumentParser:
                      help="sim time of the replacement (default: once repaired)")
     run.add_argument("--keep-bodies", action="store_true", default=None,
                      help="failed robots stay as static obstacles others still detect")
+    run.add_argument("--hosts", type=int, help="spread the swarm over this many test hosts "
+                     "(network namespaces; root only): world on h0, robots on h1..")
+    run.add_argument("--cut-host", type=int, help="take this test host's link down mid-run")
+    run.add_argument("--cut-at", type=float, help="sim time of the cut, s (default: 0)")
+    run.add_argument("--restore-after", type=float,
+                     help="bring the link back this many wall s after the cut (default: never)")
     run.set_defaults(handler=_run)
 
     kill = sub.add_parser("kill", help="kill robots of the running swarm (SIGKILL, no warning)")
@@ -131,12 +148,20 @@ def parser() -> argparse.ArgumentParser:
     spawn.add_argument("--run-dir", help="the run (default: ros2_ws/runs/latest)")
     spawn.set_defaults(handler=_spawn)
 
+    for verb, text in (("cut", "take a test host's link down (a run with --hosts)"),
+                       ("restore", "bring a cut test host's link back up")):
+        link = sub.add_parser(verb, help=text)
+        link.add_argument("host", help="the host, h<k> or <k> (robot hosts are 1..K-1)")
+        link.add_argument("--run-dir", help="the run (default: ros2_ws/runs/latest)")
+        link.set_defaults(handler=_link)
+
     analyze = sub.add_parser("analyze", help="recompute summary.json and final.png from a bag")
     analyze.add_argument("run_dir")
     analyze.add_argument("--scenario", help="scenario YAML (default: from summary.json)")
     analyze.set_defaults(handler=_analyze)
 
-    clean = sub.add_parser("clean", help="kill processes a crashed run left behind (pids.json)")
+    clean = sub.add_parser("clean", help="kill processes and remove test hosts a crashed run "
+                                          "left behind (pids.json, hosts.json)")
     clean.add_argument("run_dirs", nargs="*", help="run folders (default: all)")
     clean.set_defaults(handler=_clean)
     figure = sub.add_parser("fig9", help="paper Fig. 9: true distance to s1 and s2, three runs "

@@ -51,7 +51,7 @@ def _request(run_dir: Path, publish: Callable, settled: Callable[[list[SwarmEven
             supervisor.spin_once(0.2)
             for event in supervisor.take_events():
                 if event.kind in ("kill_requested", "kill_rejected", "failed", "spawned",
-                                  "spawn_rejected"):
+                                  "spawn_rejected", "cut", "restored", "rejoined"):
                     seen.append(event)
                     print(f"t = {event.stamp_ns * 1e-9:8.1f} s  {event.robot or '-':>10}  "
                           f"{event.kind}  {event.details}")
@@ -85,3 +85,37 @@ def spawn(run_dir: Path, count: int) -> int:
 
     return _request(run_dir, publish, settled)
 
+
+
+def set_host_link(run_dir: Path, host_text: str, up: bool) -> int:
+    """`scripts/swarm cut HOST` / `restore HOST`: the link first, then the world is told (it
+    records the event in the bag); prints the events that answer."""
+    import sys
+
+    from swarm_cli import hosts
+
+    try:
+        net = hosts.HostNet.load(run_dir)
+        host = hosts.parse_host(host_text)
+        reason = hosts.why_unavailable()
+        if reason:
+            raise hosts.HostsError(reason)
+        if not 1 <= host < net.hosts:
+            raise hosts.HostsError(f"no robot host h{host}: robot hosts are h1..h{net.hosts - 1}")
+    except hosts.HostsError as error:
+        print(f"swarm {'restore' if up else 'cut'}: {error}", file=sys.stderr)
+        return 2
+    state = json.loads((run_dir / "hosts.json").read_text())
+    robots = sorted(r for r, h in state.get("robots", {}).items() if h == host)
+    kind = "restored" if up else "cut"
+
+    def publish(supervisor, dry: bool):
+        if not dry:
+            act = hosts.restore if up else hosts.cut
+            print(act(run_dir, net, host, robots, supervisor.report_host_link))
+        return supervisor.host_link_pub
+
+    def settled(events: list[SwarmEvent]) -> bool:
+        return set(robots) <= {e.robot for e in events if e.kind == kind}
+
+    return _request(run_dir, publish, settled)

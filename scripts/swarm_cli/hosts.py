@@ -25,8 +25,11 @@ import json
 import os
 import secrets
 import subprocess
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+from swarm_msgs_py import dds, names
 
 CLONE_NEWNET = 0x40000000
 NETNS_DIR = Path("/run/netns")
@@ -263,3 +266,122 @@ def clean(run_dir: Path) -> list[str]:
                 os.kill(pid, 9)
                 ended.append(f"pid {pid}")
     return ended + remove_recorded(record)
+
+
+@dataclass
+class Layout:
+    """Where each process of a run lives and which DDS profiles it runs with.
+
+    Attributes:
+        operator: profiles in ``<run>/dds`` for the root namespace: the orchestrator's own
+            node, ``scripts/swarm kill/spawn/cut``, a user's ``ros2`` (``ros2_env.sh``).
+        configs: profiles of each host (host 0: discovery server and world); on one host,
+            just ``[operator]``.
+        net: the test hosts, or None on one host (loopback).
+    """
+
+    operator: dds.DdsConfig
+    configs: list[dds.DdsConfig]
+    net: HostNet | None = None
+
+    @classmethod
+    def create(cls, run_dir: Path, hosts: int, domain_id: int,
+               server_port: int | None = None) -> Layout:
+        """One host: loopback profiles in ``dds/``. K hosts: the namespaces (removed again if
+        anything fails), operator profiles in ``dds/`` and each host's in ``dds/h<i>``."""
+        profiles = run_dir / "dds"
+        if hosts <= 1:
+            config = dds.write_profiles(profiles, domain_id, server_port)
+            return cls(config, [config])
+        net = HostNet.create(run_dir, hosts)
+        try:
+            server = net.address(0)
+            operator = dds.write_profiles(profiles, domain_id, server_port,
+                                          net.operator_address, server)
+            configs = [dds.write_profiles(profiles / f"h{h}", domain_id, operator.server_port,
+                                          net.address(h), server) for h in range(hosts)]
+        except BaseException:
+            net.remove()
+            raise
+        return cls(operator, configs, net)
+
+    def netns(self, host: int) -> str | None:
+        return self.net.namespace(host) if self.net is not None else None
+
+    def robot_host(self, name: str) -> int:
+        return self.net.robot_host(names.robot_index(name)) if self.net is not None else 0
+
+    def env(self, host: int, role: str, extra: dict[str, str]) -> dict[str, str]:
+        return {**dds.environment(self.configs[host], role), **extra}
+
+    def describe(self) -> str:
+        if self.net is None:
+            return f"discovery server {dds.LOOPBACK}:{self.operator.server_port}"
+        return (f"{self.net.hosts} test hosts {PREFIX}.{self.net.subnet}.0/24 (namespaces "
+                f"{self.net.namespace(0)}..h{self.net.hosts - 1}), discovery server "
+                f"{self.net.address(0)}:{self.operator.server_port}")
+
+    def remove(self) -> list[str]:
+        return self.net.remove() if self.net is not None else []
+
+
+class CutSchedule:
+    """``--cut-host H --cut-at T [--restore-after S]``: cut host H's link once sim time
+    reaches T, restore it S wall seconds later (never without S)."""
+
+    def __init__(self, run_dir: Path, net: HostNet, host: int, cut_at: float,
+                 restore_after: float | None, robots_on: Callable[[int], list[str]],
+                 report: Callable[[str, str, list[str]], None]) -> None:
+        if not 1 <= host < net.hosts:
+            raise HostsError(f"--cut-host {host}: robot hosts are 1..{net.hosts - 1}")
+        self.run_dir, self.net, self.host = run_dir, net, host
+        self.cut_at, self.restore_after = cut_at, restore_after
+        self.robots_on, self.report = robots_on, report
+        self.cut_wall: float | None = None
+        self.restored = False
+        self.log: list[str] = []
+
+    def update(self, status: dict[str, str], now: float) -> list[str]:
+        """Act if it is time; returns the lines to show."""
+        before = len(self.log)
+        if (self.cut_wall is None and status.get("phase") == "running"
+                and float(status.get("sim_time", 0.0)) >= self.cut_at):
+            self.log.append(cut(self.run_dir, self.net, self.host, self.robots_on(self.host),
+                                self.report, status))
+            self.cut_wall = now
+        elif (self.cut_wall is not None and not self.restored
+              and self.restore_after is not None and now - self.cut_wall >= self.restore_after):
+            self.log.append(restore(self.run_dir, self.net, self.host,
+                                    self.robots_on(self.host), self.report, status))
+            self.restored = True
+        return self.log[before:]
+
+
+def cut(run_dir: Path, net: HostNet, host: int, robots: list[str],
+        report: Callable[[str, str, list[str]], None], status: dict | None = None) -> str:
+    """Take host ``host``'s link down, then tell the world (which records the event)."""
+    net.set_link(host, up=False)
+    state = json.loads((run_dir / "hosts.json").read_text())
+    update_state(run_dir, cut=sorted(set(state.get("cut", [])) | {host}))
+    report("cut", f"h{host}", robots)
+    return (f"t = {float((status or {}).get('sim_time', 0)):.1f} s: link of host h{host} "
+            f"({net.address(host)}) down: {' '.join(robots) or 'no robots'} cut off")
+
+
+def restore(run_dir: Path, net: HostNet, host: int, robots: list[str],
+            report: Callable[[str, str, list[str]], None], status: dict | None = None) -> str:
+    """Bring host ``host``'s link back up, then tell the world."""
+    net.set_link(host, up=True)
+    state = json.loads((run_dir / "hosts.json").read_text())
+    update_state(run_dir, cut=sorted(set(state.get("cut", [])) - {host}))
+    report("restored", f"h{host}", robots)
+    return (f"t = {float((status or {}).get('sim_time', 0)):.1f} s: link of host h{host} up "
+            f"again: {' '.join(robots) or 'no robots'} may rejoin")
+
+
+def parse_host(text: str) -> int:
+    """``h2`` or ``2`` -> 2."""
+    try:
+        return int(text[1:] if text.lower().startswith("h") else text)
+    except ValueError:
+        raise HostsError(f"not a host: {text!r} (expected h<k> or <k>)") from None

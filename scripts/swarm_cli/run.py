@@ -8,6 +8,7 @@ A run folder (``ros2_ws/runs/<time>-<scenario>-<n>``) holds: ``bag/`` (rosbag2 M
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import datetime
 import json
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from swarm_cli import analysis, faults
+from swarm_cli import analysis, faults, hosts
 from swarm_cli.procs import ProcessSet, describe_exit
 from swarm_cli.schedule import FaultSchedule
 from swarm_cli.supervisor import Supervisor
@@ -75,6 +76,10 @@ class RunOptions:
     fail_at: float | None = None
     replace_at: float | None = None
     keep_bodies: bool | None = None
+    hosts: int = 1
+    cut_host: int | None = None
+    cut_at: float | None = None
+    restore_after: float | None = None
 
 
 def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
@@ -193,19 +198,18 @@ def status_line(status: dict[str, str], expected: int) -> str:
             f"  [{phase}]")
 
 
-def _act_on(event, procs: ProcessSet, robot_argv, env: dict[str, str], options: RunOptions,
-            progress: Progress) -> None:
+def _act_on(event, procs: ProcessSet, launch, progress: Progress) -> None:
     """The orchestrator's part of an event: kill a robot's process, or start a new one."""
     if event.kind == "kill_requested" and event.robot in procs.children:
         procs.kill(event.robot)  # a real fault: no warning, no clean-up
     elif event.kind == "spawned":
-        procs.start_robot(event.robot, robot_argv(event.robot, names.robot_index(event.robot)),
-                          env, options.robot_niceness)
+        launch(event.robot)
         progress.say(f"{event.robot} spawned at ({event.details.get('x')}, "
                      f"{event.details.get('y')}); its process started")
-    elif event.kind in ("failed", "kill_rejected", "spawn_rejected"):
+    elif event.kind in ("failed", "kill_rejected", "spawn_rejected", "rejoined"):
+        why = event.details.get("reason") or f"step {event.details.get('step', '?')}"
         progress.say(f"t = {event.stamp_ns * 1e-9:.1f} s: {event.robot or 'spawn'} {event.kind}"
-                     f" ({event.details.get('reason', '')})")
+                     f" ({why})")
 
 
 def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) -> None:
@@ -220,6 +224,10 @@ def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) ->
 def run(options: RunOptions) -> int:
     """The whole run; returns the process exit code (0 on a finished or requested stop)."""
     scenario_path, scenario = load_run_scenario(options)
+    problem = _hosts_problem(options)
+    if problem:
+        print(f"swarm run: {problem}", file=sys.stderr)
+        return 2
     started = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
@@ -233,7 +241,13 @@ def run(options: RunOptions) -> int:
     stop.install()
 
     domain = options.domain_id if options.domain_id is not None else random.randint(1, 101)
-    config = dds.write_profiles(run_dir / "dds", domain, options.discovery_port)
+    try:
+        layout = hosts.Layout.create(run_dir, options.hosts, domain, options.discovery_port)
+    except hosts.HostsError as error:
+        print(f"swarm run: {error}", file=sys.stderr)
+        return 2
+    atexit.register(layout.remove)  # also if anything below fails before the finally
+    config = layout.operator
     (run_dir / "ros2_env.sh").write_text(dds.shell_exports(config))
     robot_params = _write_params(run_dir / "params" / "robot.yaml", "/**",
                                  robot_parameters(scenario, options))
@@ -241,29 +255,30 @@ def run(options: RunOptions) -> int:
                                  world_parameters(scenario_path, scenario, options,
                                                   run_dir / "bag"))
     log_env = {"ROS_LOG_DIR": str(run_dir / "logs" / "ros"), "PYTHONUNBUFFERED": "1"}
-    client_env = {**dds.environment(config, "client"), **log_env}
+    client_env = {**dds.environment(config, "client"), **log_env}  # the orchestrator's node
     procs = ProcessSet(run_dir)
     supervisor = None
     code = 0
     restarts = 0
     robot_names = [names.robot_name(i) for i in range(scenario.robots)]
     shown = run_dir.relative_to(REPO) if run_dir.is_relative_to(REPO) else run_dir
-    progress.say(f"run folder {shown}  (ROS_DOMAIN_ID {domain}, discovery server "
-                 f"127.0.0.1:{config.server_port})")
+    progress.say(f"run folder {shown}  (ROS_DOMAIN_ID {domain}, {layout.describe()})")
     progress.say(f"{scenario.name}: {scenario.robots} robots, law {options.law}, "
                  f"range noise {scenario.sensing.range_noise:.0%}, "
                  f"{'filtered' if options.filtered else 'raw readings'}")
     final_status: dict[str, str] = {}
     discovery_seconds = None
     schedule: FaultSchedule | None = None
+    cuts: hosts.CutSchedule | None = None
     (run_dir / "run.json").write_text(json.dumps({
         "domain_id": domain, "server_port": config.server_port, "scenario": scenario.name,
         "scenario_file": str(scenario_path.resolve()), "robots": scenario.robots}, indent=1))
     try:
         procs.start("discovery", ["-m", "swarm_world.discovery_server"],
-                    {**dds.environment(config, "server"), **log_env})
+                    layout.env(0, "server", log_env), netns=layout.netns(0))
         procs.start("world", ["-m", "swarm_world.world_node", "--ros-args", "--params-file",
-                              str(world_params)], client_env)
+                              str(world_params)], layout.env(0, "client", log_env),
+                    netns=layout.netns(0))
         plan = scenario.faults
         supervisor = Supervisor(client_env, watch_truth=bool(plan.fail))
         rng = np.random.default_rng(scenario.seed + 7)
@@ -285,9 +300,26 @@ def run(options: RunOptions) -> int:
                     "--params-file", str(robot_params),
                     "-p", f"seed:={scenario.seed * 100_003 + index}"]
 
+        def launch(name: str) -> None:
+            """One robot process, on its host."""
+            host = layout.robot_host(name)
+            procs.start_robot(name, robot_argv(name, names.robot_index(name)),
+                              layout.env(host, "client", log_env), options.robot_niceness,
+                              netns=layout.netns(host))
+            if layout.net is not None:
+                placed[name] = host
+                hosts.update_state(run_dir, robots=placed)
+
+        placed: dict[str, int] = {}
+        if layout.net is not None and options.cut_host is not None:
+            cuts = hosts.CutSchedule(
+                run_dir, layout.net, options.cut_host, options.cut_at or 0.0,
+                options.restore_after,
+                lambda host: [n for n, h in placed.items() if h == host
+                              and n not in procs.killed], supervisor.report_host_link)
         procs.close_gate()
-        for index, name in enumerate(robot_names):
-            procs.start_robot(name, robot_argv(name, index), client_env, options.robot_niceness)
+        for name in robot_names:
+            launch(name)
         procs.open_gate()
         launched = time.monotonic()
         progress.say(f"started {len(robot_names)} robot processes in "
@@ -303,7 +335,10 @@ def run(options: RunOptions) -> int:
             supervisor.spin_once(0.1)
             status = supervisor.status
             for event in supervisor.take_events():
-                _act_on(event, procs, robot_argv, client_env, options, progress)
+                _act_on(event, procs, launch, progress)
+            if cuts is not None:
+                for line in cuts.update(status, time.monotonic()):
+                    progress.say(line)
             if schedule.active:
                 before = len(schedule.log)
                 schedule.update(status)
@@ -342,8 +377,7 @@ def run(options: RunOptions) -> int:
                              f" after {now - child.started:.0f} s ({describe_exit(child.poll())})"
                              f"; restarting it")
                 procs.stop([name], grace=2.0)
-                procs.start_robot(name, robot_argv(name, names.robot_index(name)), client_env,
-                                  options.robot_niceness)
+                launch(name)
                 restarts += 1
             if phase != "discovery" and discovery_seconds is None:
                 discovery_seconds = time.monotonic() - launched
@@ -367,6 +401,9 @@ def run(options: RunOptions) -> int:
         if supervisor is not None:
             _close_within(supervisor, 10.0, progress)
         exits.update(procs.stop(["discovery"], grace=5.0))
+        removed = layout.remove()
+        if removed:
+            progress.say(f"removed test hosts: {' '.join(removed)}")
         signal.signal(signal.SIGINT, signal.SIG_DFL)
     wall = time.monotonic() - started
     unclean = {n: describe_exit(c) for n, c in exits.items()
@@ -382,6 +419,9 @@ def run(options: RunOptions) -> int:
              "faults": {"fail": scenario.faults.fail, "replace": scenario.faults.replace,
                         "keep_bodies": scenario.faults.keep_bodies,
                         "schedule": schedule.log if schedule is not None else []}}
+    if layout.net is not None:
+        extra["hosts"] = {**layout.net.record(), "robots": placed,
+                          "cuts": cuts.log if cuts is not None else []}
     if not (run_dir / "bag" / "metadata.yaml").exists():
         progress.say("no bag was recorded; nothing to summarise")
         return code or 1
@@ -406,6 +446,23 @@ def run(options: RunOptions) -> int:
     # Interrupted: what was recorded is summarised above, but a caller must not take the run
     # for a finished one.
     return 130 if stop.event.is_set() else code
+
+
+def _hosts_problem(options: RunOptions) -> str | None:
+    """Why ``--hosts/--cut-*`` cannot be done as asked, in one line, or None."""
+    if options.hosts < 1:
+        return f"--hosts must be >= 1, got {options.hosts}"
+    if options.hosts == 1:
+        if options.cut_host is not None:
+            return "--cut-host needs test hosts (--hosts 2 or more)"
+        return None
+    if options.cut_host is not None and not 1 <= options.cut_host < options.hosts:
+        return f"--cut-host {options.cut_host}: robot hosts are 1..{options.hosts - 1}"
+    if options.cut_host is None and (options.cut_at is not None
+                                     or options.restore_after is not None):
+        return "--cut-at/--restore-after need --cut-host"
+    reason = hosts.why_unavailable()
+    return f"--hosts {options.hosts}: {reason}" if reason else None
 
 
 def options_from_args(args) -> RunOptions:

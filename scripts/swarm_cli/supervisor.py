@@ -48,6 +48,8 @@ class Supervisor:
                                           qos.GROUND_TRUTH_QOS, raw=True)
         self.kill_pub = self.node.create_publisher(String, names.KILL_TOPIC, qos.REQUEST_QOS)
         self.spawn_pub = self.node.create_publisher(UInt32, names.SPAWN_TOPIC, qos.REQUEST_QOS)
+        self.host_link_pub = self.node.create_publisher(String, names.HOST_LINK_TOPIC,
+                                                        qos.REQUEST_QOS)
 
     def _on_status(self, array: DiagnosticArray) -> None:
         status = messages.parse_status(array)
@@ -77,6 +79,10 @@ class Supervisor:
 
     def request_spawn(self, count: int) -> None:
         self.spawn_pub.publish(UInt32(data=count))
+
+    def report_host_link(self, kind: str, host: str, robots: list[str]) -> None:
+        """Tell the world a test host's link was cut or restored (it records the event)."""
+        self.host_link_pub.publish(String(data=messages.host_link_request(kind, host, robots)))
 
     def close(self) -> None:
         self.executor.shutdown()

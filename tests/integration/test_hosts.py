@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
-from swarm_cli import hosts
+from swarm_cli import bagread, hosts
 from swarm_msgs_py import dds
 
 from .conftest import REPO
@@ -76,3 +79,77 @@ def test_a_robot_participant_in_a_namespace_binds_only_its_test_address(tmp_path
                 server.wait(10)
         net.remove()
     _no_leftovers(net)
+
+
+def _run_args(domain_id: int, run_dir: Path, *extra: str) -> list[str]:
+    return ["run", "--robots", "6", "--seed", "4", "--no-stop", "--quiet", "--domain-id",
+            str(domain_id), "--run-dir", str(run_dir), *extra]
+
+
+def _removed(run_dir: Path) -> None:
+    record = json.loads((run_dir / "hosts.json").read_text())
+    assert not hosts.existing_namespaces() & set(record["namespaces"]), record
+    assert subprocess.run(["ip", "link", "show", "dev", record["operator_link"]],
+                          capture_output=True).returncode != 0
+
+
+@pytest.mark.integration
+@needs_hosts
+def test_a_swarm_over_two_hosts_ends_where_the_single_host_one_does(tmp_path, domain_id,
+                                                                     swarm_cli) -> None:
+    # Lockstep with one seed fixes a run: where the processes live must not matter.
+    single = swarm_cli(*_run_args(domain_id, tmp_path / "one", "--max-time", "8"), timeout=180)
+    assert single.returncode == 0, single.stdout[-3000:]
+    split = swarm_cli(*_run_args(domain_id, tmp_path / "two", "--max-time", "8", "--hosts",
+                                 "2"), timeout=180)
+    assert split.returncode == 0, split.stdout[-3000:]
+    _removed(tmp_path / "two")
+    placed = json.loads((tmp_path / "two" / "summary.json").read_text())["hosts"]["robots"]
+    assert set(placed.values()) == {1}  # every robot on host 1, the world on host 0
+    one = bagread.last_frame(tmp_path / "one" / "bag")
+    two = bagread.last_frame(tmp_path / "two" / "bag")
+    assert one.stamp_ns == two.stamp_ns == 8_000_000_000
+    assert one.names == two.names
+    assert np.array_equal(one.xy, two.xy) and np.array_equal(one.yaw, two.yaw)
+
+
+@pytest.mark.integration
+@needs_hosts
+def test_a_cut_host_stands_still_while_the_rest_step_then_rejoins(tmp_path, domain_id,
+                                                                  swarm_cli) -> None:
+    run_dir = tmp_path / "cut"
+    # Cut for 6 s, longer than the world's failure_timeout (5 s): a dead robot would be
+    # removed by then, a cut one must not be.
+    result = swarm_cli(*_run_args(domain_id, run_dir, "--max-time", "30", "--hosts", "3",
+                                  "--cut-host", "2", "--cut-at", "2", "--restore-after", "6"),
+                       timeout=240)
+    assert result.returncode == 0, result.stdout[-3000:]
+    _removed(run_dir)
+    placed = json.loads((run_dir / "summary.json").read_text())["hosts"]["robots"]
+    cut_robots = sorted(r for r, h in placed.items() if h == 2)
+    assert len(cut_robots) == 3
+    bag = run_dir / "bag"
+    events = bagread.events(bag)
+    by_kind: dict[str, dict[str, int]] = {}
+    for event in events:
+        by_kind.setdefault(event.kind, {})[event.robot] = event.stamp_ns
+    assert "failed" not in by_kind, events
+    for kind in ("cut", "restored", "rejoined"):
+        assert sorted(by_kind.get(kind, {})) == cut_robots, (kind, events)
+    cut_ns = max(by_kind["cut"].values())
+    restored_ns = min(by_kind["restored"].values())
+    # The rest kept stepping: sim time went on while the host was cut off (6 wall s).
+    assert restored_ns - cut_ns >= 3_000_000_000, events
+    # The world holds silent robots still once a deadline passed: from two steps after the
+    # cut (the step being answered, then the one that waits a deadline) to the restore.
+    frames = [f for f in bagread.frames(bag) if cut_ns + 200_000_000 <= f.stamp_ns <= restored_ns]
+    assert len(frames) > 20
+    index = [frames[0].names.index(r) for r in cut_robots]
+    held = np.stack([f.xy[index] for f in frames])
+    assert np.array_equal(held.min(axis=0), held.max(axis=0))
+    # Each cut robot stopped itself within about a second (its watchdog), then resumed.
+    for robot in cut_robots:
+        log = (run_dir / "logs" / f"{robot}.log").read_text()
+        silent = re.search(r"no readings from the world for ([0-9.]+) s", log)
+        assert silent and float(silent.group(1)) < 1.5, log[-2000:]
+        assert "readings again: resuming" in log, log[-2000:]

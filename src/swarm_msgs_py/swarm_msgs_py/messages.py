@@ -24,6 +24,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_msgs_py.convert import ns_to_stamp, stamp_to_ns
+from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.names import WORLD_FRAME
 
 STATUS_NAME = "swarm_world"
@@ -83,12 +84,15 @@ class SwarmEvent:
     details: dict[str, str] = field(default_factory=dict)
 
 
+_WARNINGS = ("failed", "late", "cut")
+
+
 def events_message(events: list[SwarmEvent]) -> DiagnosticArray:
     """Events sharing one stamp as a ``DiagnosticArray``."""
     if not events:
         raise ValueError("events_message needs at least one event")
     array = DiagnosticArray(status=[
-        DiagnosticStatus(level=LEVELS["warn"] if e.kind in ("failed", "late") else LEVELS["ok"],
+        DiagnosticStatus(level=LEVELS["warn"] if e.kind in _WARNINGS else LEVELS["ok"],
                          name=e.robot, message=e.kind, hardware_id=e.robot,
                          values=_values(e.details))
         for e in events])
@@ -100,6 +104,30 @@ def parse_events(array: DiagnosticArray) -> list[SwarmEvent]:
     stamp_ns = from_time(array.header.stamp)
     return [SwarmEvent(stamp_ns, s.name, s.message, {kv.key: kv.value for kv in s.values})
             for s in array.status]
+
+
+HOST_LINK_KINDS = ("cut", "restored")
+
+
+def host_link_request(kind: str, host: str, robots: list[str]) -> str:
+    """The text of a ``/swarm/host_link`` request: ``<kind> <host> <robot> ...``.
+
+    ``cut``: host ``host``'s link is down, its robots cannot hear the world; ``restored``: it
+    is up again.
+    """
+    if kind not in HOST_LINK_KINDS or not host or " " in host:
+        raise ValueError(f"host link request: kind must be one of {HOST_LINK_KINDS} and the "
+                         f"host one word, got {kind!r} {host!r}")
+    return " ".join([kind, host, *robots])
+
+
+def parse_host_link(text: str) -> tuple[str, str, list[str]]:
+    """Inverse of :func:`host_link_request`; raises ``MessageError`` for anything else."""
+    words = text.split()
+    if len(words) < 2 or words[0] not in HOST_LINK_KINDS:
+        raise MessageError(f"/swarm/host_link: expected '<cut|restored> <host> <robot>...', "
+                           f"got {text!r}")
+    return words[0], words[1], words[2:]
 
 
 def roster_message(stamp_ns: int, names: list[str]) -> DiagnosticArray:

@@ -29,6 +29,7 @@ EVENTS_TOPIC = "/swarm/events"
 STATUS_TOPIC = "/diagnostics"
 KILL_TOPIC = "/swarm/kill"
 SPAWN_TOPIC = "/swarm/spawn"
+HOST_LINK_TOPIC = "/swarm/host_link"  # a test host's link cut or restored
 
 # Per-robot topics, relative to the robot's namespace.
 DETECTIONS = "detections"

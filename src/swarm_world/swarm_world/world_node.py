@@ -201,12 +201,17 @@ class WorldNode(Node):
                                  qos.REQUEST_QOS)
         self.create_subscription(UInt32, names.SPAWN_TOPIC, self.on_spawn_request,
                                  qos.REQUEST_QOS)
+        self.create_subscription(String, names.HOST_LINK_TOPIC, self.on_host_link,
+                                 qos.REQUEST_QOS)
 
         self.links: dict[str, _RobotLink] = {n: _RobotLink(self, n) for n in self.world.names}
         # Robots the barrier waits for: all at start, spawned ones once they are discovered.
         self.joined: set[str] = set()
         self.answered: set[str] = set()  # robots that answered at least one step
         self.doomed: set[str] = set()  # robots someone asked to kill
+        # Robots on a test host whose link is cut: silent, but not failed. None while cut, the
+        # wall time of the restore after it (they must answer within failure_timeout of it).
+        self.cut_off: dict[str, float | None] = {}
         self.bag = self._open_bag()
         self.phase = "discovery"
         self.finish_reason = ""
@@ -324,6 +329,13 @@ class WorldNode(Node):
                 for publisher, message in self._step_messages.get(name, ()):
                     publisher.publish(message)
         for robot in self.barrier.failed(now):
+            if robot in self.cut_off and robot not in self.doomed:
+                restored_at = self.cut_off[robot]
+                if restored_at is None or now - restored_at < self.settings.failure_timeout:
+                    continue  # cut off, not dead: it stands still and may rejoin
+                del self.cut_off[robot]
+                self.fail_robot(robot, "silent after its link was restored")
+                continue
             if robot in self.answered or robot in self.doomed:
                 self.fail_robot(robot, "killed" if robot in self.doomed else "silent")
             # A robot that never answered has not failed: it never got going (its side of the
@@ -427,6 +439,10 @@ class WorldNode(Node):
         if answers:
             self.answered.add(link.name)
             self._settle_command(link)
+            if self.cut_off.get(link.name) is not None:
+                del self.cut_off[link.name]
+                self.emit([messages.SwarmEvent(self.world.stamp_ns, link.name, "rejoined",
+                                               {"step": str(self.world.step)})])
         if answers and self.phase == "running" and self.barrier.complete():
             # Nothing else to wait for: step now rather than at the next tick.
             self.end_step()
@@ -555,6 +571,7 @@ class WorldNode(Node):
         pose = self.world.remove(robot, keep_body=keep)
         self.barrier.forget(robot)
         self._pending_commands.pop(robot, None)
+        self.cut_off.pop(robot, None)
         self.joined.discard(robot)
         link = self.links.pop(robot, None)
         if link is not None:
@@ -577,6 +594,32 @@ class WorldNode(Node):
                                               "kill_requested" if known else "kill_rejected",
                                               {"reason": "request" if known else
                                                "no such live robot"}))
+        self.emit(events)
+
+    def on_host_link(self, message: String) -> None:
+        """A test host's link went down or came back (``scripts/swarm cut/restore``).
+
+        Its robots stay in the world, standing still while they are silent (a cut robot is not
+        a dead one: its body is still there and its process still runs), and are not failed
+        while the link is down; once it is back they rejoin by answering a step.
+        """
+        try:
+            kind, host, robots = messages.parse_host_link(message.data)
+        except MessageError as error:
+            self.get_logger().warning(str(error))
+            return
+        now = self.now_wall()
+        events = []
+        for robot in robots:
+            if robot not in self.world.names:
+                continue
+            if kind == "cut":
+                self.cut_off[robot] = None
+            elif robot in self.cut_off:
+                self.cut_off[robot] = now
+            events.append(messages.SwarmEvent(self.world.stamp_ns, robot, kind,
+                                              {"host": host, "step": str(self.world.step)}))
+        self.get_logger().warning(f"host {host} {kind}: {' '.join(robots) or 'no robots'}")
         self.emit(events)
 
     def on_spawn_request(self, message: UInt32) -> None:
