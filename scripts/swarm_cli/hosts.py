@@ -364,8 +364,8 @@ def cut(run_dir: Path, net: HostNet, host: int, robots: list[str],
     state = json.loads((run_dir / "hosts.json").read_text())
     update_state(run_dir, cut=sorted(set(state.get("cut", [])) | {host}))
     report("cut", f"h{host}", robots)
-    return (f"t = {float((status or {}).get('sim_time', 0)):.1f} s: link of host h{host} "
-            f"({net.address(host)}) down: {' '.join(robots) or 'no robots'} cut off")
+    return (f"{_when(status)}link of host h{host} ({net.address(host)}) down: "
+            f"{' '.join(robots) or 'no robots'} cut off")
 
 
 def restore(run_dir: Path, net: HostNet, host: int, robots: list[str],
@@ -375,8 +375,12 @@ def restore(run_dir: Path, net: HostNet, host: int, robots: list[str],
     state = json.loads((run_dir / "hosts.json").read_text())
     update_state(run_dir, cut=sorted(set(state.get("cut", [])) - {host}))
     report("restored", f"h{host}", robots)
-    return (f"t = {float((status or {}).get('sim_time', 0)):.1f} s: link of host h{host} up "
-            f"again: {' '.join(robots) or 'no robots'} may rejoin")
+    return (f"{_when(status)}link of host h{host} up again: "
+            f"{' '.join(robots) or 'no robots'} may rejoin")
+
+
+def _when(status: dict | None) -> str:
+    return f"t = {float(status['sim_time']):.1f} s: " if status and "sim_time" in status else ""
 
 
 def parse_host(text: str) -> int:

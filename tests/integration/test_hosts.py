@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -153,3 +154,61 @@ def test_a_cut_host_stands_still_while_the_rest_step_then_rejoins(tmp_path, doma
         silent = re.search(r"no readings from the world for ([0-9.]+) s", log)
         assert silent and float(silent.group(1)) < 1.5, log[-2000:]
         assert "readings again: resuming" in log, log[-2000:]
+
+
+@pytest.mark.integration
+@needs_hosts
+def test_live_cut_and_restore_then_ctrl_c_leaves_nothing(tmp_path, domain_id,
+                                                        swarm_cli) -> None:
+    run_dir = tmp_path / "live"
+    swarm = [sys.executable, str(REPO / "scripts" / "swarm")]
+    process = subprocess.Popen([*swarm, *_run_args(domain_id, run_dir, "--max-time", "10000",
+                                                    "--hosts", "2")],
+                               cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        status = run_dir / "logs" / "world.log"
+        while "stepping" not in (status.read_text() if status.exists() else ""):
+            assert process.poll() is None and time.monotonic() < deadline, "no run started"
+            time.sleep(0.5)
+        cut = swarm_cli("cut", "h1", "--run-dir", str(run_dir), timeout=90)
+        assert cut.returncode == 0 and " cut " in cut.stdout, cut.stdout
+        assert json.loads((run_dir / "hosts.json").read_text())["cut"] == [1]
+        restore = swarm_cli("restore", "h1", "--run-dir", str(run_dir), timeout=90)
+        assert restore.returncode == 0 and " restored " in restore.stdout, restore.stdout
+        assert json.loads((run_dir / "hosts.json").read_text())["cut"] == []
+        wrong = swarm_cli("cut", "h0", "--run-dir", str(run_dir), timeout=60)
+        assert wrong.returncode == 2 and "robot hosts are h1..h1" in wrong.stdout
+        time.sleep(3.0)  # let the robots answer again
+    finally:
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C
+        output, _ = process.communicate(timeout=120)
+    assert process.returncode == 130, output[-3000:]
+    _removed(run_dir)
+    kinds = {}
+    for event in bagread.events(run_dir / "bag"):
+        kinds.setdefault(event.kind, set()).add(event.robot)
+    robots = {f"robot_{i}" for i in range(6)}
+    assert kinds.get("cut") == robots and kinds.get("restored") == robots, kinds
+    assert kinds.get("rejoined") == robots and "failed" not in kinds, kinds
+
+
+@pytest.mark.integration
+@needs_hosts
+def test_clean_removes_the_test_hosts_of_a_crashed_run(tmp_path, swarm_cli) -> None:
+    net = hosts.HostNet.create(tmp_path, 3)  # as a crashed orchestrator leaves them
+    sleeper = subprocess.Popen([*hosts.exec_prefix(net.namespace(1)), sys.executable, "-c",
+                                "import time; time.sleep(600)"], start_new_session=True)
+    try:
+        assert set(net.namespaces) <= hosts.existing_namespaces()
+        result = swarm_cli("clean", str(tmp_path), timeout=60)
+        assert result.returncode == 0, result.stdout
+        assert f"pid {sleeper.pid}" in result.stdout and net.namespace(2) in result.stdout
+        assert sleeper.wait(10) == -signal.SIGKILL
+    finally:
+        if sleeper.poll() is None:
+            os.killpg(sleeper.pid, signal.SIGKILL)
+            sleeper.wait(10)
+        net.remove()
+    _no_leftovers(net)
