@@ -96,20 +96,20 @@ def _removed(run_dir: Path) -> None:
 
 @pytest.mark.integration
 @needs_hosts
-def test_a_swarm_over_two_hosts_ends_where_the_single_host_one_does(tmp_path, domain_id,
+def test_a_swarm_over_three_hosts_ends_where_the_single_host_one_does(tmp_path, domain_id,
                                                                      swarm_cli) -> None:
     # Lockstep with one seed fixes a run: where the processes live must not matter.
-    single = swarm_cli(*_run_args(domain_id, tmp_path / "one", "--max-time", "8"), timeout=180)
+    single = swarm_cli(*_run_args(domain_id, tmp_path / "one", "--max-time", "5"), timeout=180)
     assert single.returncode == 0, single.stdout[-3000:]
-    split = swarm_cli(*_run_args(domain_id, tmp_path / "two", "--max-time", "8", "--hosts",
-                                 "2"), timeout=180)
+    split = swarm_cli(*_run_args(domain_id, tmp_path / "two", "--max-time", "5", "--hosts",
+                                 "3"), timeout=180)
     assert split.returncode == 0, split.stdout[-3000:]
     _removed(tmp_path / "two")
     placed = json.loads((tmp_path / "two" / "summary.json").read_text())["hosts"]["robots"]
-    assert set(placed.values()) == {1}  # every robot on host 1, the world on host 0
+    assert sorted(placed.values()) == [1, 1, 1, 2, 2, 2]  # the world alone on host 0
     one = bagread.last_frame(tmp_path / "one" / "bag")
     two = bagread.last_frame(tmp_path / "two" / "bag")
-    assert one.stamp_ns == two.stamp_ns == 8_000_000_000
+    assert one.stamp_ns == two.stamp_ns == 5_000_000_000
     assert one.names == two.names
     assert np.array_equal(one.xy, two.xy) and np.array_equal(one.yaw, two.yaw)
 
