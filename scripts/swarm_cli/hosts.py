@@ -25,6 +25,7 @@ import json
 import os
 import secrets
 import subprocess
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -261,6 +262,10 @@ def clean(run_dir: Path) -> list[str]:
     for namespace in record.get("namespaces", []):
         if namespace not in present:
             continue
+        # What pids.json listed was just SIGKILLed (procs.clean): give it a moment to go.
+        deadline = time.monotonic() + 2.0
+        while namespace_pids(namespace) and time.monotonic() < deadline:
+            time.sleep(0.1)
         for pid in namespace_pids(namespace):
             with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.kill(pid, 9)
