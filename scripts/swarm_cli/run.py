@@ -270,6 +270,7 @@ def run(options: RunOptions) -> int:
     discovery_seconds = None
     schedule: FaultSchedule | None = None
     cuts: hosts.CutSchedule | None = None
+    placed: dict[str, int] = {}  # robot -> test host
     (run_dir / "run.json").write_text(json.dumps({
         "domain_id": domain, "server_port": config.server_port, "scenario": scenario.name,
         "scenario_file": str(scenario_path.resolve()), "robots": scenario.robots}, indent=1))
@@ -310,7 +311,6 @@ def run(options: RunOptions) -> int:
                 placed[name] = host
                 hosts.update_state(run_dir, robots=placed)
 
-        placed: dict[str, int] = {}
         if layout.net is not None and options.cut_host is not None:
             cuts = hosts.CutSchedule(
                 run_dir, layout.net, options.cut_host, options.cut_at or 0.0,
