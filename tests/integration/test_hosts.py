@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -114,17 +115,65 @@ def test_a_swarm_over_three_hosts_ends_where_the_single_host_one_does(tmp_path, 
     assert np.array_equal(one.xy, two.xy) and np.array_equal(one.yaw, two.yaw)
 
 
+class _Swarm:
+    """`scripts/swarm run` in the background; its output is collected as it comes, so a test
+    can wait for a line (sim time during a cut runs at whatever speed the machine gives, so a
+    test cannot pick a --max-time that ends the run just after the rejoin)."""
+
+    def __init__(self, args: list[str]) -> None:
+        self.lines: list[str] = []
+        self.process = subprocess.Popen([sys.executable, str(REPO / "scripts" / "swarm"),
+                                         *args], cwd=REPO, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True,
+                                        start_new_session=True)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.process.stdout:
+            self.lines.append(line)
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def wait_for(self, text: str, count: int = 1, timeout: float = 120.0) -> None:
+        deadline = time.monotonic() + timeout
+        while sum(text in line for line in self.lines) < count:
+            assert self.process.poll() is None, f"the run ended:\n{self.output[-3000:]}"
+            assert time.monotonic() < deadline, f"no {count}x {text!r}:\n{self.output[-3000:]}"
+            time.sleep(0.2)
+
+    def interrupt(self) -> int:
+        """Ctrl-C, as a user would; SIGKILL only if it does not stop."""
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGINT)
+        try:
+            self.process.wait(120)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait(10)
+        self._reader.join(10)
+        return self.process.returncode
+
+
 @pytest.mark.integration
 @needs_hosts
-def test_a_cut_host_stands_still_while_the_rest_step_then_rejoins(tmp_path, domain_id,
-                                                                  swarm_cli) -> None:
+def test_a_cut_host_stands_still_while_the_rest_step_then_rejoins(tmp_path,
+                                                                  domain_id) -> None:
     run_dir = tmp_path / "cut"
     # Cut for 6 s, longer than the world's failure_timeout (5 s): a dead robot would be
     # removed by then, a cut one must not be.
-    result = swarm_cli(*_run_args(domain_id, run_dir, "--max-time", "30", "--hosts", "3",
-                                  "--cut-host", "2", "--cut-at", "2", "--restore-after", "6"),
-                       timeout=240)
-    assert result.returncode == 0, result.stdout[-3000:]
+    args = [a for a in _run_args(domain_id, run_dir, "--max-time", "10000", "--hosts", "3",
+                                 "--cut-host", "2", "--cut-at", "2", "--restore-after", "6")
+            if a != "--quiet"]
+    swarm = _Swarm(args)
+    try:
+        swarm.wait_for("rejoined", count=3, timeout=180)
+        time.sleep(1.0)  # a few steps with everyone back
+    finally:
+        code = swarm.interrupt()
+    assert code == 130, swarm.output[-3000:]
     _removed(run_dir)
     placed = json.loads((run_dir / "summary.json").read_text())["hosts"]["robots"]
     cut_robots = sorted(r for r, h in placed.items() if h == 2)
@@ -161,17 +210,11 @@ def test_a_cut_host_stands_still_while_the_rest_step_then_rejoins(tmp_path, doma
 def test_live_cut_and_restore_then_ctrl_c_leaves_nothing(tmp_path, domain_id,
                                                         swarm_cli) -> None:
     run_dir = tmp_path / "live"
-    swarm = [sys.executable, str(REPO / "scripts" / "swarm")]
-    process = subprocess.Popen([*swarm, *_run_args(domain_id, run_dir, "--max-time", "10000",
-                                                    "--hosts", "2")],
-                               cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               text=True, start_new_session=True)
+    args = [a for a in _run_args(domain_id, run_dir, "--max-time", "10000", "--hosts", "2")
+            if a != "--quiet"]
+    swarm = _Swarm(args)
     try:
-        deadline = time.monotonic() + 90
-        status = run_dir / "logs" / "world.log"
-        while "stepping" not in (status.read_text() if status.exists() else ""):
-            assert process.poll() is None and time.monotonic() < deadline, "no run started"
-            time.sleep(0.5)
+        swarm.wait_for("robots discovered", timeout=120)
         cut = swarm_cli("cut", "h1", "--run-dir", str(run_dir), timeout=90)
         assert cut.returncode == 0 and " cut " in cut.stdout, cut.stdout
         assert json.loads((run_dir / "hosts.json").read_text())["cut"] == [1]
@@ -180,11 +223,10 @@ def test_live_cut_and_restore_then_ctrl_c_leaves_nothing(tmp_path, domain_id,
         assert json.loads((run_dir / "hosts.json").read_text())["cut"] == []
         wrong = swarm_cli("cut", "h0", "--run-dir", str(run_dir), timeout=60)
         assert wrong.returncode == 2 and "robot hosts are h1..h1" in wrong.stdout
-        time.sleep(3.0)  # let the robots answer again
+        swarm.wait_for("rejoined", count=6, timeout=60)
     finally:
-        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C
-        output, _ = process.communicate(timeout=120)
-    assert process.returncode == 130, output[-3000:]
+        code = swarm.interrupt()  # Ctrl-C
+    assert code == 130, swarm.output[-3000:]
     _removed(run_dir)
     kinds = {}
     for event in bagread.events(run_dir / "bag"):
