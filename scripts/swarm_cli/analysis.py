@@ -99,7 +99,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: dict) -> dict:
         last = statuses[-1]
         summary["world"] = {k: last[k] for k in ("finish_reason", "steps_per_second",
                                                  "late_answers", "discovery_time", "contacts",
-                                                 "bad_commands", "bad_command_robots", "bag_dropped")
+                                                 "bad_commands", "bad_command_robots",
+                                                 "bag_dropped")
                             if k in last}
         summary["metrics"]["contacts"] = int(float(last.get("contacts", 0)))
     frame = measured["final_frame"]
