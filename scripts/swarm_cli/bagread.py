@@ -100,3 +100,56 @@ def reports(bag: Path, robot_names: list[str]) -> Iterator[tuple[str, convert.Po
     topics = {names.robot_topic(n, names.NEIGHBOURS): n for n in robot_names}
     for topic, _, data in _messages(bag, list(topics)):
         yield topics[topic], convert.decode_pose_array(data, topic)
+
+
+@dataclass(frozen=True)
+class RecordedTopic:
+    """One topic of a bag: its name, message type and the QoS its publisher offered.
+
+    Attributes:
+        topic: fully qualified name.
+        type_name: e.g. "geometry_msgs/msg/PoseArray".
+        qos: the first recorded offered QoS profile, as the bag stores it (policy names or, in
+            pre-Jazzy bags, integer enums); empty if the bag has none.
+        count: messages of this topic in the bag.
+    """
+
+    topic: str
+    type_name: str
+    qos: dict
+    count: int
+
+
+def recorded_topics(bag: Path) -> list[RecordedTopic]:
+    """The topics of a finished bag, from its MCAP summary (channels, schemas, statistics)."""
+    import yaml
+
+    path = mcap_path(bag)
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None:
+        raise ValueError(f"{path} has no MCAP summary (its writer did not finish)")
+    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+    found = []
+    for channel_id, channel in sorted(summary.channels.items()):
+        schema = summary.schemas.get(channel.schema_id)
+        if schema is None:
+            raise ValueError(f"{path}: topic {channel.topic} has no schema")
+        profiles = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "") or "[]")
+        if isinstance(profiles, str):  # very old bags: a YAML string inside the string
+            profiles = yaml.safe_load(profiles)
+        found.append(RecordedTopic(channel.topic, schema.name,
+                                   dict(profiles[0]) if profiles else {},
+                                   int(counts.get(channel_id, 0))))
+    return found
+
+
+def raw_messages(bag: Path, topics: list[str], start_ns: int | None = None,
+                 end_ns: int | None = None) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, log time ns, CDR bytes) of ``topics``, in log-time order, in [start, end)."""
+    path = mcap_path(bag)
+    with path.open("rb") as stream:
+        reader = make_reader(stream)
+        for _, channel, message in reader.iter_messages(topics=topics, start_time=start_ns,
+                                                        end_time=end_ns, log_time_order=True):
+            yield channel.topic, message.log_time, message.data

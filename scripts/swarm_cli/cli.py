@@ -83,6 +83,18 @@ def _results(args: argparse.Namespace) -> int:
                              args.reuse)
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from swarm_cli import replay
+
+    return replay.main(args)
+
+
+def _topics(args: argparse.Namespace) -> int:
+    from swarm_cli import topics
+
+    return topics.main(args)
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="scripts/swarm", description=(
         "Run, watch, record and measure a swarm of ROS 2 robot processes that spreads into a "
@@ -155,6 +167,11 @@ def parser() -> argparse.ArgumentParser:
     results.add_argument("--max-time", type=float, default=300.0, help="sim s per run")
     results.add_argument("--reuse", type=Path, help="a results folder: keep its finished runs")
     results.set_defaults(handler=_results)
+
+    from swarm_cli import replay, topics  # their options live with them
+
+    replay.add_parser(sub).set_defaults(handler=_replay)
+    topics.add_parser(sub).set_defaults(handler=_topics)
     return top
 
 

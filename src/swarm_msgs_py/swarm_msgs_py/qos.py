@@ -62,3 +62,30 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+def from_recorded(profile: dict) -> QoSProfile:
+    """The QoS a recorded publisher offered, from one profile of a bag's ``offered_qos_profiles``.
+
+    Jazzy bags (metadata version 9, as ``swarm_world.bag`` writes them) name the policies
+    ("reliable", "transient_local", "keep_last"); older bags store integer enums, which are
+    accepted too. Deadline, lifespan and liveliness are left at their defaults, as
+    ``ros2 bag play`` does for an infinite duration.
+
+    Raises:
+        ValueError: a policy that is neither a known name nor a known enum value.
+    """
+    def policy(kind, key: str, default):
+        value = profile.get(key, default)
+        try:
+            if isinstance(value, int):
+                return kind(value)
+            return kind[str(value).upper()]
+        except (KeyError, ValueError):
+            raise ValueError(f"recorded QoS: unknown {key} {value!r}") from None
+
+    history = policy(HistoryPolicy, "history", "keep_last")
+    depth = int(profile.get("depth", 10) or 10)
+    return QoSProfile(history=history, depth=max(depth, 1),
+                      reliability=policy(ReliabilityPolicy, "reliability", "reliable"),
+                      durability=policy(DurabilityPolicy, "durability", "volatile"))
