@@ -28,27 +28,9 @@ def _clean(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    import json
-
     from swarm_cli import analysis
-    from swarm_world.core.scenario import load_scenario
 
-    run_dir = Path(args.run_dir)
-    previous = {}
-    if (run_dir / "summary.json").exists():
-        previous = json.loads((run_dir / "summary.json").read_text())
-    scenario_file = args.scenario or previous.get("scenario_file")
-    if not scenario_file:
-        raise SystemExit("swarm analyze: no summary.json to take the scenario from; pass "
-                         "--scenario")
-    scenario = load_scenario(scenario_file)
-    if previous.get("robots"):
-        scenario = scenario.with_overrides(robots=previous["robots"])
-    keep = {k: v for k, v in previous.items() if k not in ("metrics", "series", "events",
-                                                           "world")}
-    summary = analysis.summarize(run_dir, scenario, keep)
-    print(json.dumps(summary["metrics"], indent=2))
-    return 0
+    return analysis.main(args)
 
 
 def _latest(run_dir: str | None) -> Path:
@@ -143,9 +125,18 @@ def parser() -> argparse.ArgumentParser:
     spawn.add_argument("--run-dir", help="the run (default: ros2_ws/runs/latest)")
     spawn.set_defaults(handler=_spawn)
 
-    analyze = sub.add_parser("analyze", help="recompute summary.json and final.png from a bag")
-    analyze.add_argument("run_dir")
-    analyze.add_argument("--scenario", help="scenario YAML (default: from summary.json)")
+    analyze = sub.add_parser("analyze", help="from a bag: summary.json, metrics over time, "
+                                             "final and lattice PNGs, Fig. 9, an animation")
+    analyze.add_argument("bag", help="run folder, bag folder or .mcap file")
+    analyze.add_argument("--scenario", help="scenario YAML (default: from the run folder)")
+    analyze.add_argument("--out", type=Path, help="output folder (default: the run folder)")
+    analyze.add_argument("--every", type=int, default=10,
+                         help="metrics of every N-th step (default: 10)")
+    analyze.add_argument("--frames", type=int, default=120,
+                         help="animation frames, evenly spaced over the run (default: 120)")
+    analyze.add_argument("--fps", type=int, default=10, help="animation frames per second")
+    analyze.add_argument("--no-animation", action="store_true", help="skip the GIF/MP4")
+    analyze.add_argument("--quiet", action="store_true", help="print only errors")
     analyze.set_defaults(handler=_analyze)
 
     clean = sub.add_parser("clean", help="kill processes a crashed run left behind (pids.json)")

@@ -26,6 +26,36 @@ RUNS = (("A", "no sensor error", {"noise": 0.0, "filtered": True}),
         ("C", "10% noise, Kalman filtered", {"noise": 0.10, "filtered": True}))
 
 
+def match_chosen(frame: bagread.Frame, index: int, body_xy: np.ndarray,
+                 match_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """A robot's chosen neighbours in the world frame, each snapped to the true robot nearest.
+
+    Args:
+        frame: ground truth of the report's step.
+        index: the reporting robot's index in ``frame``.
+        body_xy: (m, 2) chosen points in the robot's body frame, metres.
+        match_radius: a point farther than this from every other robot (a virtual border
+            point) stays where it is, metres.
+
+    Returns:
+        (m, 2) world points, metres, and (m,) indices into ``frame`` of the matched robots
+        (-1 for a point left unmatched).
+    """
+    x, y = frame.xy[index]
+    cos, sin = np.cos(frame.yaw[index]), np.sin(frame.yaw[index])
+    world = np.column_stack((x + cos * body_xy[:, 0] - sin * body_xy[:, 1],
+                             y + sin * body_xy[:, 0] + cos * body_xy[:, 1]))
+    matched_index = np.full(world.shape[0], -1)
+    if frame.xy.shape[0] < 2 or world.shape[0] == 0:
+        return world, matched_index
+    others = np.delete(np.arange(frame.xy.shape[0]), index)
+    gap, nearest = cKDTree(frame.xy[others]).query(world)
+    close = gap < match_radius
+    matched_index[close] = others[nearest[close]]
+    snapped = np.where(close[:, None], frame.xy[others[nearest]], world)
+    return snapped, matched_index
+
+
 def neighbour_distances(bag: Path, match_radius: float) -> tuple[np.ndarray, np.ndarray,
                                                                   np.ndarray]:
     """Per step: (step times s, mean true distance to s1, mean true distance to s2), metres."""
@@ -40,16 +70,7 @@ def neighbour_distances(bag: Path, match_radius: float) -> tuple[np.ndarray, np.
             continue
         index = frame.names.index(robot)
         x, y = frame.xy[index]
-        theta = frame.yaw[index]
-        cos, sin = np.cos(theta), np.sin(theta)
-        world = np.column_stack((x + cos * report.xy[:, 0] - sin * report.xy[:, 1],
-                                 y + sin * report.xy[:, 0] + cos * report.xy[:, 1]))
-        others = np.delete(frame.xy, index, axis=0)
-        if others.shape[0]:
-            gap, nearest = cKDTree(others).query(world)
-            matched = np.where((gap < match_radius)[:, None], others[nearest], world)
-        else:
-            matched = world
+        matched, _ = match_chosen(frame, index, report.xy, match_radius)
         distances = np.hypot(matched[:, 0] - x, matched[:, 1] - y)
         entry = sums.setdefault(report.stamp_ns, np.zeros(4))
         entry[0] += distances[0]
@@ -70,8 +91,9 @@ def plot(curves: dict[str, tuple[str, np.ndarray, np.ndarray, np.ndarray]], dt: 
               "C": dict(color="tab:blue", lw=1.3)}
     for key, (label, times, s1, s2) in curves.items():
         steps = times / dt
-        axes[0].plot(steps, s1 / spacing, label=f"{key}: {label}", **styles[key])
-        axes[1].plot(steps, s2 / spacing, label=f"{key}: {label}", **styles[key])
+        style = styles.get(key, dict(color="tab:blue", lw=1.3))
+        axes[0].plot(steps, s1 / spacing, label=f"{key}: {label}", **style)
+        axes[1].plot(steps, s2 / spacing, label=f"{key}: {label}", **style)
     for ax, which in zip(axes, ("s1", "s2")):
         ax.axhline(1.0, color="0.6", lw=0.8)
         ax.set_ylabel(f"mean true distance to {which} [d_u]")
