@@ -152,12 +152,12 @@ def make_plan(bag: Path, options: ReplayOptions) -> Plan:
     end_ns = first + _ns(options.end) if options.end is not None else last + 1
     if options.start is not None and options.start < 0:
         raise ValueError(f"--start must be >= 0 s, got {options.start}")
-    if end_ns <= start_ns:
-        raise ValueError(f"--end ({options.end} s) must come after --start "
-                         f"({options.start or 0} s)")
     if start_ns > last:
         raise ValueError(f"--start {options.start} s is past the bag's end "
                          f"({(last - first) * 1e-9:.1f} s)")
+    if end_ns <= start_ns:
+        raise ValueError(f"--end ({options.end} s) must come after --start "
+                         f"({options.start or 0} s)")
     return Plan(selected, clock, options.clock_hz or 10.0, start_ns, end_ns, first, last)
 
 
