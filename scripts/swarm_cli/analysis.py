@@ -239,16 +239,17 @@ class Meter:
 
 
 def _count_frames(bag: Path) -> int:
-    from mcap.reader import make_reader
-
     from swarm_msgs_py import names
 
-    with bagread.mcap_path(bag).open("rb") as stream:
-        summary = make_reader(stream).get_summary()
-    if summary is None or summary.statistics is None:
-        return 0
-    ids = [i for i, c in summary.channels.items() if c.topic == names.GROUND_TRUTH_TOPIC]
-    return sum(summary.statistics.channel_message_counts.get(i, 0) for i in ids)
+    return sum(t.count for t in bagread.recorded_topics(bag)
+               if t.topic == names.GROUND_TRUTH_TOPIC)
+
+
+def _count_reports(bag: Path) -> int:
+    from swarm_msgs_py import names
+
+    return sum(t.count for t in bagread.recorded_topics(bag)
+               if t.topic.endswith("/" + names.NEIGHBOURS))
 
 
 def metrics_over_time(bag: Path, scenario: Scenario, every: int, quiet: bool = False
@@ -304,23 +305,30 @@ def write_series(rows: list[dict], out: Path) -> tuple[Path, Path]:
     return csv_path, json_path
 
 
-def chosen_at(bag: Path, stamps: set[int], robot_names: list[str]
+def chosen_at(bag: Path, stamps: set[int], robot_names: list[str], quiet: bool = True
               ) -> dict[int, dict[str, np.ndarray]]:
     """The neighbours each robot chose (body frame, metres) at the given step stamps (ns)."""
     found: dict[int, dict[str, np.ndarray]] = {s: {} for s in stamps}
-    for robot, report in bagread.reports(bag, robot_names):
+    meter = Meter("reading neighbour reports", _count_reports(bag), quiet)
+    for index, (robot, report) in enumerate(bagread.reports(bag, robot_names)):
         if report.stamp_ns in found:
             found[report.stamp_ns][robot] = report.xy.copy()
+        meter.step(index + 1)
+    meter.done(f"{sum(len(v) for v in found.values())} reports at {len(stamps)} steps")
     return found
 
 
-def last_answered(bag: Path, robot_names: list[str]) -> tuple[int, dict[str, np.ndarray]]:
+def last_answered(bag: Path, robot_names: list[str], quiet: bool = True
+                  ) -> tuple[int, dict[str, np.ndarray]]:
     """The newest step with the most robots' neighbour reports: (stamp ns, robot -> body xy)."""
     recent: dict[int, dict[str, np.ndarray]] = {}
-    for robot, report in bagread.reports(bag, robot_names):
+    meter = Meter("last neighbour reports", _count_reports(bag), quiet)
+    for index, (robot, report) in enumerate(bagread.reports(bag, robot_names)):
         recent.setdefault(report.stamp_ns, {})[robot] = report.xy.copy()
         if len(recent) > 3:
             del recent[min(recent)]
+        meter.step(index + 1)
+    meter.done("found")
     if not recent:
         return -1, {}
     most = max(len(v) for v in recent.values())
@@ -425,7 +433,7 @@ def animate(bag: Path, scenario: Scenario, out: Path, frames: int, fps: int,
     every = max(1, math.ceil(total / max(frames, 1)))
     picked = [f for i, f in enumerate(bagread.frames(bag)) if i % every == 0 or i == total - 1]
     robot_names = sorted({n for f in picked for n in f.names})
-    chosen = chosen_at(bag, {f.stamp_ns for f in picked}, robot_names)
+    chosen = chosen_at(bag, {f.stamp_ns for f in picked}, robot_names, quiet)
     fig, ax = plt.subplots(figsize=(7, 5.6))
     _draw_borders(ax, scenario)
     _frame_limits(ax, scenario, np.vstack([f.xy for f in picked if f.xy.size] or
@@ -530,6 +538,8 @@ def analyze(path: Path, out: Path | None = None, scenario_file: str | None = Non
     keep = {k: v for k, v in info.items() if k not in ("metrics", "series", "events", "world",
                                                        "domain_id", "server_port")}
     keep.setdefault("scenario_file", str(scenario_file))
+    say = (lambda text: None) if quiet else (lambda text: print(text, flush=True))
+    say(f"summary: final metrics and the run's smallest distance from {bag}")
     summarize(out, scenario, keep, bag)
     written["summary"], written["final"] = out / "summary.json", out / "final.png"
     if (out / "faults.png").exists():
@@ -545,7 +555,7 @@ def analyze(path: Path, out: Path | None = None, scenario_file: str | None = Non
     reports = has_reports(bag)
     chosen: dict[str, np.ndarray] = {}
     if reports:  # the last step every robot answered (the world may stop before the answers)
-        stamp, chosen = last_answered(bag, last.names)
+        stamp, chosen = last_answered(bag, last.names, quiet)
         last = next((f for f in bagread.frames(bag) if f.stamp_ns == stamp), last)
     final = rows[-1]
     title = (f"{scenario.name}: {len(last.names)} robots, t = {last.stamp_ns * 1e-9:.1f} s — "
@@ -555,14 +565,15 @@ def analyze(path: Path, out: Path | None = None, scenario_file: str | None = Non
     written["lattice"] = out / "lattice.png"
 
     if reports:
+        say(f"fig9: true distance to the chosen neighbours, {_count_reports(bag)} reports")
         times, s1, s2 = fig9.neighbour_distances(bag, MATCH_RADIUS * scenario.spacing)
         if times.size:
             fig9.plot({"run": ("this run", times, s1, s2)}, scenario.dt, scenario.spacing,
                       f"{scenario.name}, {final['robots']} robots", out / "fig9.png")
             written["fig9"] = out / "fig9.png"
-    elif not quiet:
-        print("fig9: the bag has no /robot_k/neighbours (recorded with "
-              "--no-record-detections): no Fig. 9")
+    else:
+        say("fig9: the bag has no /robot_k/neighbours (recorded with --no-record-detections): "
+            "no Fig. 9")
     if animation:
         for movie in animate(bag, scenario, out, frames, fps, quiet):
             written[movie.suffix.lstrip(".")] = movie

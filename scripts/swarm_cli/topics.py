@@ -227,7 +227,10 @@ def main(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
         table = list_topics(probe, args.wait, args.window, stop.event, args.all)
         if not stop.event.is_set():
-            print(table)
+            print(table, flush=True)
+        return 0
+    except BrokenPipeError:  # `scripts/swarm topics | head`: the reader has gone, so have we
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     finally:
         probe.close()
