@@ -99,7 +99,9 @@ def test_echo_yaml_reads_back_as_the_message() -> None:
     poses = PoseArray(poses=[Pose(), Pose()])
     poses.header.frame_id = "world"
     diagnostics = DiagnosticArray(status=[DiagnosticStatus(
-        name="a: b", message="", values=[KeyValue(key="k", value="-1")])])
+        name="a: b", message="", values=[
+            KeyValue(key="k", value="-1"), KeyValue(key="step", value="180"),
+            KeyValue(key="it's", value="true"), KeyValue(key="x", value="a\nb")])])
     for message in (poses, diagnostics):
         assert yaml.safe_load(introspect.message_to_yaml(message)) == introspect.to_plain(message)
     assert introspect.message_class("geometry_msgs/msg/PoseArray") is PoseArray

@@ -339,7 +339,7 @@ def replay(options: ReplayOptions) -> int:
                     if player.clock is not None and now >= next_tick:
                         player.publish_clock(plan.start_ns + int((now - wall0) * options.rate
                                                                  * 1e9))
-                        next_tick += 1.0 / plan.clock_hz
+                        next_tick = max(next_tick + 1.0 / plan.clock_hz, now)  # no bursts
                         continue
                     wake = min(target, next_tick) if player.clock is not None else target
                     if now >= target or stop.event.wait(max(0.0, wake - now)):

@@ -9,10 +9,12 @@ class) and a ``message_to_yaml`` for ``scripts/swarm topics --echo``, in the lay
 from __future__ import annotations
 
 import importlib
+import json
 import re
 from typing import Any
 
 import numpy as np
+import yaml
 
 _TYPE = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/(?:(msg)/)?([A-Za-z][A-Za-z0-9_]*)$")
 
@@ -53,8 +55,15 @@ def _scalar(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return "''" if value == "" else repr(value) if value.strip() != value or ":" in value \
-            or value[:1] in "-[{!&*#?|>'\"%@`" else value
+        try:  # plain only if YAML reads it back as this very string ("180" would be a number)
+            plain = "\n" not in value and yaml.safe_load(value) == value
+        except yaml.YAMLError:
+            plain = False
+        if plain:
+            return value
+        if value.isprintable():
+            return "'" + value.replace("'", "''") + "'"
+        return json.dumps(value)  # newlines, control characters: a double-quoted YAML string
     return str(value)
 
 
