@@ -28,6 +28,7 @@ SWARM = REPO / "scripts" / "swarm"
 # Irregular on purpose: a replay that ignored the timing (one burst) or paced evenly would fail.
 TIMES_S = [0.0, 0.3, 0.4, 0.9, 1.0, 1.6, 2.2]
 GAP_TOLERANCE_S = 0.3  # generous: a loaded 2-core machine
+CLOCK_HZ = 20.0
 
 SUBSCRIBER = """
 import json, sys, time, rclpy
@@ -96,7 +97,8 @@ def _reap(process: subprocess.Popen) -> None:
     process.wait(30)
 
 
-def test_replay_keeps_order_spacing_clock_and_latched_state(tmp_path, domain_id) -> None:
+@pytest.mark.parametrize("clock", ["recorded", "synthesized"])
+def test_replay_keeps_order_spacing_clock_and_latched_state(tmp_path, domain_id, clock) -> None:
     bag = _write_bag(tmp_path / "bag", TIMES_S)
     run = tmp_path / "run"  # a run folder whose DDS the replay joins (as --join RUN does)
     config = dds.write_profiles(run / "dds", domain_id)
@@ -112,7 +114,8 @@ def test_replay_keeps_order_spacing_clock_and_latched_state(tmp_path, domain_id)
                                       env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                       text=True, start_new_session=True)
         assert subscriber.stdout.readline().strip() == "ready", subscriber.stderr.read()
-        played = _swarm("replay", str(bag), "--join", str(run), "--delay", "3")
+        extra = ["--clock-hz", str(CLOCK_HZ)] if clock == "synthesized" else []
+        played = _swarm("replay", str(bag), "--join", str(run), "--delay", "3", *extra)
         assert played.returncode == 0, played.stdout
         output, errors = subscriber.communicate(timeout=120)
     finally:
@@ -127,9 +130,15 @@ def test_replay_keeps_order_spacing_clock_and_latched_state(tmp_path, domain_id)
     gaps, recorded = np.diff(arrivals), np.diff(TIMES_S)
     assert np.all(np.abs(gaps - recorded) < GAP_TOLERANCE_S), (gaps, recorded)
     assert abs((arrivals[-1] - arrivals[0]) - TIMES_S[-1]) < GAP_TOLERANCE_S
-    # The recorded /clock (best effort) came along, with the recorded stamps.
-    assert len(got["clocks"]) >= len(TIMES_S) // 2
-    assert set(got["clocks"]) <= {convert.seconds_to_ns(t) for t in TIMES_S}
+    clocks = got["clocks"]
+    if clock == "recorded":  # the recorded /clock (best effort) came along, recorded stamps
+        assert len(clocks) >= len(TIMES_S) // 2
+        assert set(clocks) <= {convert.seconds_to_ns(t) for t in TIMES_S}
+    else:  # ~CLOCK_HZ ticks of the playback position, increasing, inside the bag's span
+        expected = CLOCK_HZ * TIMES_S[-1]
+        assert 0.5 * expected <= len(clocks) <= 1.5 * expected + 2, len(clocks)
+        assert clocks == sorted(clocks) and clocks[0] >= 0
+        assert clocks[-1] <= convert.seconds_to_ns(TIMES_S[-1] + GAP_TOLERANCE_S)
     assert got["rosters"] and got["rosters"][-1] == ["robot_0", "robot_1"]
 
 
