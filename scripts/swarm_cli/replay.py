@@ -203,6 +203,10 @@ class _Dds:
             if not info_path.exists():
                 raise ValueError(f"--join {run_dir}: not a run folder (no run.json)")
             info = json.loads(info_path.read_text())
+            pids = run_dir / "pids.json"
+            if pids.exists() and "world" in json.loads(pids.read_text() or "{}"):
+                print(f"swarm replay: warning: the world of {run_dir} is still running; the "
+                      "replay publishes on the same topics beside it", file=sys.stderr)
             self.folder = run_dir
             self.config = dds.DdsConfig(int(info["domain_id"]), int(info["server_port"]),
                                         (run_dir / "dds").resolve())
@@ -372,7 +376,8 @@ def replay(options: ReplayOptions) -> int:
 def add_parser(sub) -> argparse.ArgumentParser:
     """The ``replay`` subcommand's options."""
     parser = sub.add_parser("replay", help="republish a bag with its timing and /clock, like "
-                                           "`ros2 bag play`", description=__doc__.split("\n\n")[0])
+                                           "`ros2 bag play`",
+                            description=__doc__.split("\n\n")[0].replace("``", "`"))
     parser.add_argument("bag", type=Path, help="bag folder, .mcap file, or run folder")
     parser.add_argument("--rate", type=float, default=1.0, help="speed factor (default: 1)")
     parser.add_argument("--loop", action="store_true", help="start over at the end")

@@ -187,7 +187,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     """The ``topics`` subcommand's options."""
     parser = sub.add_parser("topics", help="list the live topics (types, publishers, rates) "
                                            "or echo one; no ros2cli needed",
-                            description=__doc__.split("\n\n")[0])
+                            description=__doc__.split("\n\n")[0].replace("``", "`"))
     parser.add_argument("--run-dir", type=Path,
                         help="run or replay folder (default: ros2_ws/runs/latest)")
     parser.add_argument("--echo", metavar="TOPIC", help="print this topic's messages as YAML")
