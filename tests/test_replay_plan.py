@@ -107,3 +107,38 @@ def test_echo_yaml_reads_back_as_the_message() -> None:
     assert introspect.message_class("geometry_msgs/msg/PoseArray") is PoseArray
     with pytest.raises(ValueError, match="not installed"):
         introspect.message_class("nope_msgs/msg/Nope")
+
+
+class _FakeTime:
+    """A wall clock that moves only when someone waits on the stop event."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+        self.stopped = False
+
+    def __call__(self) -> float:
+        return self.now
+
+    # the threading.Event interface wait_until uses
+    def wait(self, seconds: float) -> bool:
+        self.now += seconds
+        return self.stopped
+
+    def is_set(self) -> bool:
+        return self.stopped
+
+
+def test_synthesized_clock_ticks_at_its_rate_and_does_not_burst_after_a_stall() -> None:
+    fake = _FakeTime()
+    ticks: list[int] = []
+    ticker = replay.ClockTicker(ticks.append, hz=8.0, rate=2.0, start_ns=5_000_000_000,
+                                wall0=0.0)  # a period of 0.125 s: exact in floating point
+    assert replay.wait_until(1.0, fake, ticker, now=fake)
+    assert fake.now == 1.0
+    # at 0, 0.125, ..., 1.0 s wall; sim time = start + 2 x wall: 5.0, 5.25, ..., 7.0 s
+    assert ticks == [5_000_000_000 + k * 250_000_000 for k in range(9)]
+    fake.now = 6.0  # a 5 s stall (a loaded machine): one tick now, not forty
+    assert replay.wait_until(6.05, fake, ticker, now=fake)
+    assert len(ticks) == 10 and ticks[-1] == 17_000_000_000
+    fake.stopped = True
+    assert not replay.wait_until(7.0, fake, None, now=fake)

@@ -41,6 +41,7 @@ import random
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -279,6 +280,48 @@ class _Player:
         self.rclpy.try_shutdown(context=self.context)
 
 
+class ClockTicker:
+    """A synthesized /clock: every 1/hz wall seconds, the playback position.
+
+    Args:
+        publish: called with the sim time to publish, ns.
+        hz: ticks per wall second.
+        rate: playback speed factor (sim seconds per wall second).
+        start_ns: sim time at ``wall0``, ns.
+        wall0: wall (monotonic) time at which playback started, s.
+    """
+
+    def __init__(self, publish: Callable[[int], None], hz: float, rate: float, start_ns: int,
+                 wall0: float) -> None:
+        self.publish, self.period, self.rate = publish, 1.0 / hz, rate
+        self.start_ns, self.wall0 = start_ns, wall0
+        self.next = wall0
+
+    def tick(self, now: float) -> None:
+        self.publish(self.start_ns + int(round((now - self.wall0) * self.rate * 1e9)))
+        self.next += self.period
+        if self.next <= now:  # fell behind (a stall): tick on from now, no burst of old times
+            self.next = now + self.period
+
+
+def wait_until(target: float, stop: threading.Event, ticker: ClockTicker | None,
+               now: Callable[[], float] = time.monotonic) -> bool:
+    """Wait until wall (monotonic) time ``target``, s, ticking ``ticker`` on the way.
+
+    Returns False if ``stop`` was set meanwhile.
+    """
+    while True:
+        current = now()
+        if ticker is not None and current >= ticker.next:
+            ticker.tick(current)
+            continue
+        if current >= target:
+            return not stop.is_set()
+        wake = min(target, ticker.next) if ticker is not None else target
+        if stop.wait(max(0.0, wake - current)):
+            return False
+
+
 def _status(position_ns: int, plan: Plan, cycle: int, count: int, lag: float) -> str:
     start = (plan.start_ns - plan.bag_start_ns) * 1e-9
     end = (min(plan.end_ns, plan.bag_end_ns) - plan.bag_start_ns) * 1e-9
@@ -325,36 +368,28 @@ def replay(options: ReplayOptions) -> int:
         latched = [t.topic for t in plan.topics if t.qos.get("durability") in
                    ("transient_local", 1)]
         cycle = 0
+        next_status = 0.0
         while not stop.event.is_set():
             if plan.start_ns > plan.bag_start_ns and latched:
                 for topic, _, data in bagread.raw_messages(bag, latched, None, plan.start_ns):
                     player.publish(topic, data)
             wall0 = time.monotonic()
-            next_tick = wall0
-
-            def at(log_ns: int, wall0: float = wall0) -> float:
-                return wall0 + (log_ns - plan.start_ns) * 1e-9 / options.rate
-
+            ticker = None
+            if player.clock is not None:
+                ticker = ClockTicker(player.publish_clock, plan.clock_hz, options.rate,
+                                     plan.start_ns, wall0)
             for topic, log_ns, data in bagread.raw_messages(bag, [t.topic for t in plan.topics],
                                                             plan.start_ns, plan.end_ns):
-                target = at(log_ns)
-                while True:  # wait for the message's time, ticking a synthesized clock
-                    now = time.monotonic()
-                    if player.clock is not None and now >= next_tick:
-                        player.publish_clock(plan.start_ns + int((now - wall0) * options.rate
-                                                                 * 1e9))
-                        next_tick = max(next_tick + 1.0 / plan.clock_hz, now)  # no bursts
-                        continue
-                    wake = min(target, next_tick) if player.clock is not None else target
-                    if now >= target or stop.event.wait(max(0.0, wake - now)):
-                        break
-                if stop.event.is_set():
+                target = wall0 + (log_ns - plan.start_ns) * 1e-9 / options.rate
+                if not wait_until(target, stop.event, ticker):
                     break
                 player.publish(topic, data)
                 count += 1
                 position = log_ns
-                progress.show(_status(position, plan, cycle, count,
-                                      time.monotonic() - target))
+                if time.monotonic() >= next_status:  # a terminal line costs: 4 a second
+                    progress.show(_status(position, plan, cycle, count,
+                                          time.monotonic() - target))
+                    next_status = time.monotonic() + 0.25
             if not options.loop or stop.event.is_set():
                 break
             cycle += 1
