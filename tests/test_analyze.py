@@ -73,7 +73,11 @@ def _not_blank(path: Path, size: tuple[int, int]) -> np.ndarray:
 
 def test_analyze_writes_every_output(tmp_path) -> None:
     run = write_run(tmp_path / "run")
+    (run / "summary.json").write_text(json.dumps({"law": "paper", "metrics": {"within5": -1}}))
     written = analysis.analyze(run / "bag", frames=10, fps=5, quiet=True)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["law"] == "paper"  # what only the run knew is kept; the metrics are new
+    assert summary["metrics"]["within5"] == 1.0 and summary["metrics"]["robots"] == 3
     assert {"summary", "final", "metrics_csv", "metrics_json", "lattice", "fig9",
             "gif"} <= set(written)
     assert all(p.parent == run for p in written.values())  # a bag in a run folder: into it

@@ -535,8 +535,11 @@ def analyze(path: Path, out: Path | None = None, scenario_file: str | None = Non
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
 
-    keep = {k: v for k, v in info.items() if k not in ("metrics", "series", "events", "world",
-                                                       "domain_id", "server_port")}
+    previous = {}  # what the run wrote that a bag cannot tell (law, seed, timings ...): kept
+    if run_dir is not None and (run_dir / "summary.json").exists():
+        previous = json.loads((run_dir / "summary.json").read_text())
+    keep = {k: v for k, v in previous.items() if k not in ("metrics", "series", "events",
+                                                           "world")}
     keep.setdefault("scenario_file", str(scenario_file))
     say = (lambda text: None) if quiet else (lambda text: print(text, flush=True))
     say(f"summary: final metrics and the run's smallest distance from {bag}")
