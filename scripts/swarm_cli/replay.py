@@ -54,6 +54,7 @@ if TYPE_CHECKING:
     from swarm_cli.bagread import RecordedTopic
 
 LATE_WARNING_S = 1.0  # a replay this far behind its schedule says so on the status line
+DRAIN_S = 5.0  # at the end, wall s to wait for reliable subscribers to acknowledge everything
 
 
 @dataclass(frozen=True)
@@ -275,6 +276,19 @@ class _Player:
 
         self.clock.publish(self._clock_type(clock=to_time(max(0, stamp_ns))))
 
+    def drain(self, seconds: float) -> bool:
+        """Wait (one shared deadline, wall s) until every reliable subscriber has acknowledged
+        what we published: a writer destroyed before that can take its last messages with it,
+        as ``ros2 bag play --wait-for-all-acked`` knows. True if all were acknowledged."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + seconds
+        acked = True
+        for publisher in self.publishers.values():
+            left = max(0.0, deadline - time.monotonic())
+            acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        return acked
+
     def close(self) -> None:
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
@@ -398,6 +412,9 @@ def replay(options: ReplayOptions) -> int:
                          f"{(position - plan.bag_start_ns) * 1e-9:.1f} s after {count} messages")
         else:
             progress.say(_status(position, plan, cycle, count, 0.0) + "  [done]")
+            if not player.drain(DRAIN_S):
+                progress.say(f"some subscribers had not acknowledged the last messages within "
+                             f"{DRAIN_S:.0f} s")
         return 0
     finally:
         if player is not None:
