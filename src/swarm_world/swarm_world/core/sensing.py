@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import wrap_angle
@@ -65,25 +66,51 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
-    bodies = np.vstack((poses[:, :2], static_xy))
-    gaps = bodies[None, :, :] - poses[:, None, :2]
-    distance = np.hypot(gaps[..., 0], gaps[..., 1])
-    seen = distance < radius
-    seen[np.arange(poses.shape[0]), np.arange(poses.shape[0])] = False
     count = poses.shape[0]
     if count == 0:
         return []
+    bodies = np.vstack((poses[:, :2], static_xy))
+    observer, target = pairs_within(poses[:, :2], bodies, radius)
     # Everything at once (the per-robot loop cost ~20 ms a step at 100 robots): each pair in
     # the observer's body frame, noise for the pairs in range, then a shuffle within each
     # observer's readings (random keys, sorted per observer) so order leaks no identity.
-    cos, sin = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
-    body_x = cos * gaps[..., 0] + sin * gaps[..., 1]
-    body_y = -sin * gaps[..., 0] + cos * gaps[..., 1]
-    observer, target = np.nonzero(seen)
-    noisy = _noisy_polar(np.column_stack((body_x[observer, target], body_y[observer, target])),
-                         noise, rng)
+    gap_x = bodies[target, 0] - poses[observer, 0]
+    gap_y = bodies[target, 1] - poses[observer, 1]
+    cos, sin = np.cos(poses[observer, 2]), np.sin(poses[observer, 2])
+    body_xy = np.column_stack((cos * gap_x + sin * gap_y, -sin * gap_x + cos * gap_y))
+    noisy = _noisy_polar(body_xy, noise, rng)
     noisy = noisy[np.lexsort((rng.random(observer.size), observer))]
     return np.split(noisy, np.cumsum(np.bincount(observer, minlength=count))[:-1])
+
+
+def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Every (observer, target) pair closer than ``radius`` metres, observer != target.
+
+    ``observers`` (n, 2) are the first n rows of ``bodies`` (m, 2). Pairs come sorted by
+    observer, then target (the order of ``np.nonzero`` over the all-pairs matrix), and "closer"
+    is decided on ``hypot`` of the world-frame gap, exactly as the all-pairs version did, so
+    the noise draws that follow are the same. A k-d tree finds the candidates: O(n log n)
+    instead of the n x m distance matrix (800 MB at 10 000 robots).
+    """
+    count = observers.shape[0]
+    if count == 0 or bodies.shape[0] < 2:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    # The tree's own distance may differ from hypot in the last bit: ask a hair further, then
+    # decide with hypot.
+    found = cKDTree(bodies).query_pairs(radius * (1.0 + 1e-9), output_type="ndarray")
+    first, second = found[:, 0], found[:, 1]  # first < second
+    # Both directions, where the observer is a live robot (not a static body).
+    forward = first < count
+    backward = second < count
+    observer = np.concatenate((first[forward], second[backward]))
+    target = np.concatenate((second[forward], first[backward]))
+    gap = bodies[target] - observers[observer]
+    close = np.hypot(gap[:, 0], gap[:, 1]) < radius
+    observer, target = observer[close], target[close]
+    order = np.lexsort((target, observer))
+    return observer[order].astype(np.intp), target[order].astype(np.intp)
 
 
 def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise: NoiseModel,
