@@ -43,13 +43,26 @@ def to_body(poses: np.ndarray, index: int, world_xy: np.ndarray) -> np.ndarray:
 
 
 def _noisy_polar(body_xy: np.ndarray, noise: NoiseModel, rng: np.random.Generator) -> np.ndarray:
-    rng_range = np.hypot(body_xy[:, 0], body_xy[:, 1])
-    bearing = np.arctan2(body_xy[:, 1], body_xy[:, 0])
+    """Range scaled by (1 + range_fraction * n1), bearing turned by bearing * n2.
+
+    Without going through polar coordinates: the point scaled, then rotated by the bearing
+    error (the same numbers as hypot/arctan2 and back, to rounding, at a third of the cost).
+    """
     draws = rng.standard_normal((body_xy.shape[0], 2))
-    measured_range = np.maximum(rng_range * (1.0 + noise.range_fraction * draws[:, 0]), 0.0)
-    measured_bearing = bearing + noise.bearing * draws[:, 1]
-    return np.column_stack((measured_range * np.cos(measured_bearing),
-                            measured_range * np.sin(measured_bearing)))
+    scale = np.maximum(1.0 + noise.range_fraction * draws[:, 0], 0.0)
+    turn = noise.bearing * draws[:, 1]
+    cos, sin = np.cos(turn), np.sin(turn)
+    x, y = body_xy[:, 0] * scale, body_xy[:, 1] * scale
+    return np.column_stack((cos * x - sin * y, sin * x + cos * y))
+
+
+def split_rows(array: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
+    """``array`` cut into consecutive pieces of ``counts`` rows (views), like ``np.split`` at
+    the cumulative counts, without its per-piece overhead (10 000 pieces a step)."""
+    ends = np.cumsum(counts).tolist()
+    starts = [0, *ends[:-1]]
+    empty = array[:0]
+    return [array[a:b] if b > a else empty for a, b in zip(starts, ends)]
 
 
 def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
@@ -79,8 +92,8 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     cos, sin = np.cos(poses[observer, 2]), np.sin(poses[observer, 2])
     body_xy = np.column_stack((cos * gap_x + sin * gap_y, -sin * gap_x + cos * gap_y))
     noisy = _noisy_polar(body_xy, noise, rng)
-    noisy = noisy[np.lexsort((rng.random(observer.size), observer))]
-    return np.split(noisy, np.cumsum(np.bincount(observer, minlength=count))[:-1])
+    noisy = noisy[_shuffle_within(observer, rng.random(observer.size))]
+    return split_rows(noisy, np.bincount(observer, minlength=count))
 
 
 def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
@@ -109,8 +122,19 @@ def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
     gap = bodies[target] - observers[observer]
     close = np.hypot(gap[:, 0], gap[:, 1]) < radius
     observer, target = observer[close], target[close]
-    order = np.lexsort((target, observer))
+    # One integer key rather than np.lexsort((target, observer)): the same order, 3x faster.
+    order = np.argsort(observer.astype(np.int64) * bodies.shape[0] + target)
     return observer[order].astype(np.intp), target[order].astype(np.intp)
+
+
+def _shuffle_within(observer: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """The order of ``np.lexsort((keys, observer))`` (``observer`` sorted): by observer, then
+    by key. A sort by key and then a stable sort by observer give it at a third of the cost."""
+    by_key = np.argsort(keys)
+    # numpy sorts 16-bit integers stably by radix, in linear time.
+    rows = observer[by_key]
+    rows = rows.astype(np.uint16) if observer.size and observer[-1] < 2**16 else rows
+    return by_key[np.argsort(rows, kind="stable")]
 
 
 def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise: NoiseModel,
@@ -135,5 +159,5 @@ def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise:
     noisy = _noisy_polar(body_xy, noise, rng)
     tangents = wrap_angle(np.asarray(near.tangents)[order] - poses[robots, 2]
                           + noise.bearing * rng.standard_normal(robots.size))
-    splits = np.cumsum(np.bincount(robots, minlength=poses.shape[0]))[:-1]
-    return list(zip(np.split(noisy, splits), np.split(tangents, splits)))
+    counts = np.bincount(robots, minlength=poses.shape[0])
+    return list(zip(split_rows(noisy, counts), split_rows(tangents, counts)))

@@ -7,14 +7,14 @@ sim time, ``step * dt``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
 from swarm_msgs_py.convert import seconds_to_ns
-from swarm_msgs_py.names import robot_index, robot_name
+from swarm_msgs_py.names import robot_name
 from swarm_world.core import metrics
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, step_bodies
@@ -23,9 +23,11 @@ from swarm_world.core.scenario import Scenario
 from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
 
 
-@dataclass(frozen=True)
-class Reading:
-    """What one robot senses in one step, in its body frame (metres, radians)."""
+class Reading(NamedTuple):
+    """What one robot senses in one step, in its body frame (metres, radians).
+
+    A named tuple, not a frozen dataclass: the world makes one per robot per step.
+    """
 
     detections: np.ndarray  # (k, 2) other robots, shuffled
     border_feet: np.ndarray  # (m, 2) nearest point of each ring within SB
@@ -43,10 +45,16 @@ class World:
         if poses is None:
             poses = spread(scenario.robots, scenario.initial_region(), self.free_space,
                            scenario.min_separation, scenario.body.radius, self.rng)
-        self._poses = {robot_name(i): p for i, p in enumerate(np.asarray(poses, dtype=float))}
-        self._commands = {name: np.zeros(2) for name in self._poses}
+        # Live robots as rows of arrays, in index order (the ground-truth order); names are
+        # handed out in increasing index, so appending keeps the order. Rows, not a dict of
+        # small arrays: at 10 000 robots the per-name dicts cost more than the physics.
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        self._names: list[str] = [robot_name(i) for i in range(poses.shape[0])]
+        self._rows: dict[str, int] = {name: i for i, name in enumerate(self._names)}
+        self._poses = poses.copy()
+        self._commands = np.zeros((poses.shape[0], 2))
         self._static: dict[str, np.ndarray] = {}
-        self._next_index = len(self._poses)
+        self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
         self.wall_blocks = 0
@@ -65,15 +73,14 @@ class World:
     @property
     def names(self) -> list[str]:
         """Live robots, by index: the order of the ground truth."""
-        return sorted(self._poses, key=robot_index)
+        return list(self._names)
 
     def poses(self) -> np.ndarray:
         """(n, 3) poses of the live robots, in :attr:`names` order."""
-        names = self.names
-        return np.array([self._poses[n] for n in names]).reshape(len(names), 3)
+        return self._poses.copy()
 
     def pose(self, name: str) -> np.ndarray:
-        return self._poses[name].copy()
+        return self._poses[self._rows[name]].copy()
 
     def static_xy(self) -> np.ndarray:
         """(m, 2) bodies of failed robots kept as obstacles."""
@@ -81,31 +88,29 @@ class World:
 
     def set_command(self, name: str, u: float, omega: float) -> None:
         """The command (m/s, rad/s) a robot follows from now on; unknown names are ignored."""
-        if name in self._commands:
-            self._commands[name] = np.array([u, omega], dtype=float)
+        row = self._rows.get(name)
+        if row is not None:
+            self._commands[row] = (u, omega)
 
     def stop(self, name: str) -> None:
         self.set_command(name, 0.0, 0.0)
 
     def sense(self) -> dict[str, Reading]:
         """Every live robot's readings for the current step (draws from the world's generator)."""
-        names = self.names
-        poses = self.poses()
+        poses = self._poses
         radius = self.scenario.sensing.radius
         detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy())
         borders = sense_border(poses, self.free_space, radius, self.noise, self.rng)
-        return {name: Reading(detections[i], *borders[i]) for i, name in enumerate(names)}
+        return {name: Reading(seen, *border)
+                for name, seen, border in zip(self._names, detections, borders)}
 
     def advance(self) -> None:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
-        names = self.names
         body = self.scenario.body
-        commands = clamp_commands(np.array([self._commands[n] for n in names]).reshape(-1, 2),
-                                  body.max_speed, body.max_turn_rate)
-        outcome = step_bodies(self.poses(), commands, self.scenario.dt, self.free_space,
+        commands = clamp_commands(self._commands, body.max_speed, body.max_turn_rate)
+        outcome = step_bodies(self._poses, commands, self.scenario.dt, self.free_space,
                               body.radius, self.static_xy())
-        for name, pose in zip(names, outcome.poses):
-            self._poses[name] = pose
+        self._poses = outcome.poses
         self.contacts += len(outcome.contact_pairs)
         self.wall_blocks += int(outcome.wall_blocked.sum())
         everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
@@ -114,8 +119,12 @@ class World:
 
     def remove(self, name: str, keep_body: bool = False) -> np.ndarray:
         """Take a robot out (it failed); optionally leave its body as a static obstacle."""
-        pose = self._poses.pop(name)
-        self._commands.pop(name, None)
+        row = self._rows.pop(name)
+        pose = self._poses[row].copy()
+        self._poses = np.delete(self._poses, row, axis=0)
+        self._commands = np.delete(self._commands, row, axis=0)
+        del self._names[row]
+        self._rows = {n: i for i, n in enumerate(self._names)}
         if keep_body:
             self._static[name] = pose[:2].copy()
         return pose
@@ -142,8 +151,10 @@ class World:
         for pose in poses:
             name = robot_name(self._next_index)
             self._next_index += 1
-            self._poses[name] = pose
-            self._commands[name] = np.zeros(2)
+            self._rows[name] = len(self._names)
+            self._names.append(name)
+            self._poses = np.vstack((self._poses, np.asarray(pose, dtype=float)[None, :3]))
+            self._commands = np.vstack((self._commands, np.zeros((1, 2))))
             names.append(name)
         return names
 
