@@ -98,7 +98,11 @@ def summarize(run_dir: Path, scenario: Scenario, extra: dict) -> dict:
     if statuses:
         last = statuses[-1]
         summary["world"] = {k: last[k] for k in ("finish_reason", "steps_per_second",
-                                                 "late_answers", "discovery_time", "contacts")
+                                                 "late_answers", "discovery_time", "contacts",
+                                                 "steps_timed", "step_wall_median_ms",
+                                                 "step_wall_p95_ms", "step_wall_max_ms",
+                                                 "world_step_median_ms",
+                                                 "timed_from_monotonic", "timed_to_monotonic")
                             if k in last}
         summary["metrics"]["contacts"] = int(float(last.get("contacts", 0)))
     frame = measured["final_frame"]

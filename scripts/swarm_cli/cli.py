@@ -119,6 +119,9 @@ def parser() -> argparse.ArgumentParser:
                      help="sim time of the replacement (default: once repaired)")
     run.add_argument("--keep-bodies", action="store_true", default=None,
                      help="failed robots stay as static obstacles others still detect")
+    run.add_argument("--robots-per-process", type=int, metavar="K",
+                     help="K robot nodes in each robot process, one executor (default: 1)")
+    run.add_argument("--robot-kind", choices=["robot", "echo"], help=argparse.SUPPRESS)
     run.set_defaults(handler=_run)
 
     kill = sub.add_parser("kill", help="kill robots of the running swarm (SIGKILL, no warning)")

@@ -29,7 +29,7 @@ from pathlib import Path
 
 _ROBOT_PRELOAD = ["rclpy", "rclpy.node", "rclpy.executors", "numpy", "scipy.optimize",
                   "filterpy.kalman", "geometry_msgs.msg", "swarm_msgs_py.convert",
-                  "swarm_robot.robot_node"]
+                  "swarm_robot.robot_node", "swarm_robot.echo_node", "swarm_robot.packed"]
 
 
 def process_start_time(pid: int) -> int | None:
@@ -42,7 +42,7 @@ def process_start_time(pid: int) -> int | None:
 
 
 def _robot_process(argv: list[str], env: dict[str, str], log_path: str, niceness: int,
-                   gate: str) -> None:
+                   gate: str, module: str = "swarm_robot.robot_node") -> None:
     """Body of a forked robot: own session, own log and environment, then the node's main().
 
     It waits for the file ``gate`` first: robots start their ROS side only once all are forked,
@@ -63,9 +63,9 @@ def _robot_process(argv: list[str], env: dict[str, str], log_path: str, niceness
     while gate and not os.path.exists(gate) and waited < 300.0:
         time.sleep(0.05)
         waited += 0.05
-    from swarm_robot import robot_node
+    import importlib
 
-    sys.exit(robot_node.main(argv))
+    sys.exit(importlib.import_module(module).main(argv))
 
 
 @dataclass
@@ -141,8 +141,9 @@ class ProcessSet:
         return child
 
     def start_robot(self, name: str, argv: list[str], env: dict[str, str],
-                    niceness: int = 0) -> Child:
-        """A robot forked from the fork server (started on first use)."""
+                    niceness: int = 0, module: str = "swarm_robot.robot_node") -> Child:
+        """A robot forked from the fork server (started on first use); ``module``'s ``main``
+        runs it (an echo robot, or a process of several robots: ``swarm_robot.packed``)."""
         if self._forkserver is None:
             self._forkserver = multiprocessing.get_context("forkserver")
             self._forkserver.set_forkserver_preload(_ROBOT_PRELOAD)
@@ -150,7 +151,7 @@ class ProcessSet:
         log.parent.mkdir(parents=True, exist_ok=True)
         process = self._forkserver.Process(target=_robot_process, name=name,
                                            args=(argv, env, str(log), niceness,
-                                                 str(self.gate)))
+                                                 str(self.gate), module))
         process.start()
         previous = self.children.get(name)
         child = Child(name, process.pid, log, time.monotonic(), process_start_time(process.pid),

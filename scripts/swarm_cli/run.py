@@ -75,6 +75,8 @@ class RunOptions:
     fail_at: float | None = None
     replace_at: float | None = None
     keep_bodies: bool | None = None
+    robot_kind: str = "robot"  # "echo": trivial robots that only answer (scripts/swarm bench)
+    robots_per_process: int = 1  # K robot nodes per process (packed mode)
 
 
 def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
@@ -194,13 +196,13 @@ def status_line(status: dict[str, str], expected: int) -> str:
 
 
 def _act_on(event, procs: ProcessSet, robot_argv, env: dict[str, str], options: RunOptions,
-            progress: Progress) -> None:
+            progress: Progress, module: str = "swarm_robot.robot_node") -> None:
     """The orchestrator's part of an event: kill a robot's process, or start a new one."""
     if event.kind == "kill_requested" and event.robot in procs.children:
         procs.kill(event.robot)  # a real fault: no warning, no clean-up
     elif event.kind == "spawned":
         procs.start_robot(event.robot, robot_argv(event.robot, names.robot_index(event.robot)),
-                          env, options.robot_niceness)
+                          env, options.robot_niceness, module)
         progress.say(f"{event.robot} spawned at ({event.details.get('x')}, "
                      f"{event.details.get('y')}); its process started")
     elif event.kind in ("failed", "kill_rejected", "spawn_rejected"):
@@ -220,6 +222,15 @@ def _close_within(supervisor: Supervisor, seconds: float, progress: Progress) ->
 def run(options: RunOptions) -> int:
     """The whole run; returns the process exit code (0 on a finished or requested stop)."""
     scenario_path, scenario = load_run_scenario(options)
+    if options.robots_per_process < 1:
+        print(f"swarm run: --robots-per-process must be >= 1, got {options.robots_per_process}",
+              file=sys.stderr)
+        return 2
+    if options.robots_per_process > 1 and (scenario.faults.fail or scenario.faults.replace):
+        # A failure is a dead process; in a packed process it would take K robots with it.
+        print("swarm run: failures and replacements need one process per robot "
+              "(--robots-per-process 1)", file=sys.stderr)
+        return 2
     started = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
@@ -285,13 +296,29 @@ def run(options: RunOptions) -> int:
                     "--params-file", str(robot_params),
                     "-p", f"seed:={scenario.seed * 100_003 + index}"]
 
+        module = ROBOT_MODULES[options.robot_kind]
+        hosts = robot_hosts(robot_names, options.robots_per_process)
+
+        def start_host(host: str) -> None:
+            hosted = [n for n, h in hosts.items() if h == host]
+            if hosted == [host]:
+                procs.start_robot(host, robot_argv(host, names.robot_index(host)), client_env,
+                                  options.robot_niceness, module)
+                return
+            argv = ["--kind", options.robot_kind]
+            for name in hosted:
+                argv += ["--robot", f"{name}:{scenario.seed * 100_003 + names.robot_index(name)}"]
+            procs.start_robot(host, [*argv, "--ros-args", "--params-file", str(robot_params)],
+                              client_env, options.robot_niceness, "swarm_robot.packed")
+
         procs.close_gate()
-        for index, name in enumerate(robot_names):
-            procs.start_robot(name, robot_argv(name, index), client_env, options.robot_niceness)
+        for host in dict.fromkeys(hosts.values()):
+            start_host(host)
         procs.open_gate()
         launched = time.monotonic()
-        progress.say(f"started {len(robot_names)} robot processes in "
-                     f"{launched - started:.1f} s; waiting for discovery")
+        progress.say(f"started {len(robot_names)} robots in "
+                     f"{len(set(hosts.values()))} processes in {launched - started:.1f} s; "
+                     f"waiting for discovery")
         # Restart a robot only when discovery has stalled without it: while others are still
         # being found, a restart only adds to the traffic.
         # Discovery of N participants through one server takes about N/2 s on 2 cores
@@ -303,7 +330,7 @@ def run(options: RunOptions) -> int:
             supervisor.spin_once(0.1)
             status = supervisor.status
             for event in supervisor.take_events():
-                _act_on(event, procs, robot_argv, client_env, options, progress)
+                _act_on(event, procs, robot_argv, client_env, options, progress, module)
             if schedule.active:
                 before = len(schedule.log)
                 schedule.update(status)
@@ -331,8 +358,9 @@ def run(options: RunOptions) -> int:
                 progress_at = now
             elif phase == "running":
                 stuck = [m for m in status.get("unresponsive", "").split() if m
-                         and now - procs.children[m].started > stall_limit]
-            for name in stuck:
+                         and now - procs.children[hosts.get(m, m)].started > stall_limit]
+            # A robot's process: in packed mode, one restart for all the robots it holds.
+            for name in dict.fromkeys(hosts.get(m, m) for m in stuck):
                 if name in procs.killed:
                     continue  # it is dead on purpose
                 child = procs.children[name]
@@ -342,8 +370,11 @@ def run(options: RunOptions) -> int:
                              f" after {now - child.started:.0f} s ({describe_exit(child.poll())})"
                              f"; restarting it")
                 procs.stop([name], grace=2.0)
-                procs.start_robot(name, robot_argv(name, names.robot_index(name)), client_env,
-                                  options.robot_niceness)
+                if name in hosts.values():
+                    start_host(name)
+                else:  # spawned during the run: always a process of its own
+                    procs.start_robot(name, robot_argv(name, names.robot_index(name)),
+                                      client_env, options.robot_niceness, module)
                 restarts += 1
             if phase != "discovery" and discovery_seconds is None:
                 discovery_seconds = time.monotonic() - launched
@@ -376,8 +407,9 @@ def run(options: RunOptions) -> int:
              "filtered": options.filtered, "range_noise": scenario.sensing.range_noise,
              "lockstep": options.lockstep, "domain_id": domain, "wall_time": round(wall, 1),
              "discovery_seconds": round(discovery_seconds, 1) if discovery_seconds else None,
-             "restarts": restarts, "finish_reason": final_status.get("finish_reason",
-                                                                      "interrupted"),
+             "restarts": restarts, "robot_kind": options.robot_kind,
+             "robots_per_process": options.robots_per_process,
+             "finish_reason": final_status.get("finish_reason", "interrupted"),
              "unclean_exits": unclean,
              "faults": {"fail": scenario.faults.fail, "replace": scenario.faults.replace,
                         "keep_bodies": scenario.faults.keep_bodies,
@@ -406,6 +438,23 @@ def run(options: RunOptions) -> int:
     # Interrupted: what was recorded is summarised above, but a caller must not take the run
     # for a finished one.
     return 130 if stop.event.is_set() else code
+
+
+ROBOT_MODULES = {"robot": "swarm_robot.robot_node", "echo": "swarm_robot.echo_node"}
+
+
+def robot_hosts(robot_names: list[str], per_process: int) -> dict[str, str]:
+    """Robot -> the name of the process that runs it: itself alone, or ``robots_<a>-<b>``
+    for ``per_process`` robots together (packed mode)."""
+    if per_process <= 1:
+        return {name: name for name in robot_names}
+    hosts = {}
+    for start in range(0, len(robot_names), per_process):
+        group = robot_names[start:start + per_process]
+        host = (group[0] if len(group) == 1 else
+                f"robots_{names.robot_index(group[0])}-{names.robot_index(group[-1])}")
+        hosts.update({name: host for name in group})
+    return hosts
 
 
 def options_from_args(args) -> RunOptions:

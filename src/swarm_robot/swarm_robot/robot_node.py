@@ -66,9 +66,15 @@ def declare_robot_parameters(node: Node) -> RobotParams:
 class RobotNode(Node):
     """Readings in, command and chosen neighbours out, one step at a time."""
 
-    def __init__(self) -> None:
-        super().__init__(names.ROBOT_NODE,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+    def __init__(self, namespace: str | None = None, seed: int | None = None,
+                 start_parameter_services: bool = True) -> None:
+        """``namespace`` and ``seed`` for several robots in one process (``swarm_robot.packed``);
+        alone in its process a robot takes both from its command line."""
+        overrides = [Parameter("use_sim_time", value=True)]
+        if seed is not None:
+            overrides.append(Parameter("seed", value=seed))
+        super().__init__(names.ROBOT_NODE, namespace=namespace, parameter_overrides=overrides,
+                         start_parameter_services=start_parameter_services)
         self.robot = names.robot_from_namespace(self.get_namespace())
         self.frame = names.base_link_frame(self.robot)
         self.params = declare_robot_parameters(self)

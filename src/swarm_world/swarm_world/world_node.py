@@ -127,6 +127,44 @@ def _qos_description(profile) -> QoSDescription:
         depth=profile.depth)
 
 
+class StepTiming:
+    """Wall time of every step (from one integration to the next: the world's own work plus
+    the wait for the robots) and of the world's own part of it (integrate, sense, encode,
+    publish, record), for benchmarks (``scripts/swarm bench``); the first steps are left out
+    (the first waits for every robot's first answer)."""
+
+    WARM_UP = 5
+
+    def __init__(self) -> None:
+        self.walls: list[float] = []
+        self.own: list[float] = []
+        self._last: float | None = None
+        self._first_timed = 0.0
+
+    def step(self, began: float, ended: float) -> None:
+        if self._last is not None:
+            self.walls.append(began - self._last)
+            if len(self.walls) == self.WARM_UP + 1:
+                self._first_timed = self._last
+        self._last = began
+        self.own.append(ended - began)
+
+    def summary(self) -> dict[str, float]:
+        walls = np.asarray(self.walls[self.WARM_UP:])
+        own = np.asarray(self.own[self.WARM_UP:])
+        if walls.size < 2:
+            return {}
+        return {"steps_timed": int(walls.size),
+                "step_wall_median_ms": round(1e3 * float(np.median(walls)), 3),
+                "step_wall_p95_ms": round(1e3 * float(np.percentile(walls, 95)), 3),
+                "step_wall_max_ms": round(1e3 * float(walls.max()), 3),
+                "world_step_median_ms": round(1e3 * float(np.median(own)), 3),
+                # The machine's monotonic clock (the same in every process), s: a benchmark
+                # takes CPU figures of the processes over the stepping only.
+                "timed_from_monotonic": round(self._first_timed, 3),
+                "timed_to_monotonic": round(self._last, 3)}
+
+
 class _RobotLink:
     """The world's publishers and subscriptions for one robot."""
 
@@ -220,6 +258,7 @@ class WorldNode(Node):
         self._last_truth_xy: np.ndarray | None = None
         self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
+        self.timing = StepTiming()
 
         self.create_timer(self.settings.status_period, self.publish_status, clock=self.steady)
         self.create_timer(0.02, self.tick, clock=self.steady)
@@ -366,6 +405,7 @@ class WorldNode(Node):
 
     def end_step(self) -> None:
         """Integrate the step with the commands received, then start the next one."""
+        began = self.now_wall()
         for name in self.barrier.suspects:
             self.world.stop(name)  # no fresh command: a late robot stands still
         self.world.advance()
@@ -375,6 +415,7 @@ class WorldNode(Node):
             self.finish()
             return
         self.begin_step()
+        self.timing.step(began, self.now_wall())
 
     def free_running_step(self) -> None:
         if self.phase != "running":
@@ -529,6 +570,7 @@ class WorldNode(Node):
             if self.discovered_at is not None else -1.0,
             "finish_reason": self.finish_reason,
         }
+        values.update(self.timing.summary())
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):
             if key in self.last_metrics and self.last_metrics[key] is not None:
