@@ -83,6 +83,12 @@ def _results(args: argparse.Namespace) -> int:
                              args.reuse)
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from swarm_cli import bench
+
+    return bench.bench(bench.options_from_args(args))
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="scripts/swarm", description=(
         "Run, watch, record and measure a swarm of ROS 2 robot processes that spreads into a "
@@ -158,11 +164,35 @@ def parser() -> argparse.ArgumentParser:
     results.add_argument("--max-time", type=float, default=300.0, help="sim s per run")
     results.add_argument("--reuse", type=Path, help="a results folder: keep its finished runs")
     results.set_defaults(handler=_results)
+    from swarm_cli.bench import packed_case
+
+    bench = sub.add_parser("bench", help="scale and speed: swarms of processes and their "
+                                         "transport floor, packed swarms, the world's tick; "
+                                         "writes docs/benchmarks.md and .json")
+    bench.add_argument("--robots", type=int, nargs="*", help="N of robot processes "
+                       "(default: 10 30 60 120; none: skip)")
+    bench.add_argument("--packed", type=packed_case, nargs="*", metavar="N:K",
+                       help="packed swarms: N robots, K per process (default: none)")
+    bench.add_argument("--max-time", type=float, help="sim s per run (default: 20)")
+    bench.add_argument("--scenario", help="scenario (default: flat)")
+    bench.add_argument("--world-sizes", type=int, nargs="*",
+                       help="robots of the ROS-free world tick (default: 100 1000 10000)")
+    bench.add_argument("--world-steps", type=int, help="steps per world size (default: 20)")
+    bench.add_argument("--no-floor", action="store_true", default=None,
+                       help="skip the echo-robot (transport floor) runs")
+    bench.add_argument("--out", type=Path, help="the page (default: docs/benchmarks.md)")
+    bench.add_argument("--work", type=Path, help="folder of the runs (default: "
+                       "ros2_ws/runs/bench-<time>)")
+    bench.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of every run "
+                       "(default: random per run)")
+    bench.set_defaults(handler=_bench)
     return top
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.command == "bench":
+        args.argv = tuple(sys.argv[1:] if argv is None else argv)
     return int(args.handler(args) or 0)
 
 

@@ -41,6 +41,13 @@ def process_start_time(pid: int) -> int | None:
         return None
 
 
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except (OSError, IndexError):
+        return True
+
+
 def _robot_process(argv: list[str], env: dict[str, str], log_path: str, niceness: int,
                    gate: str, module: str = "swarm_robot.robot_node") -> None:
     """Body of a forked robot: own session, own log and environment, then the node's main().
@@ -86,7 +93,15 @@ class Child:
         if self.popen is not None:
             return self.popen.poll()
         assert self.process is not None
-        return None if self.process.is_alive() else self.process.exitcode
+        if self.process.is_alive():
+            return None
+        code = self.process.exitcode
+        # 255 is also what multiprocessing reports when it lost the fork server (which reaps
+        # the robots and reports their exits): then ask the kernel whether the robot lives.
+        if code == 255 and process_start_time(self.pid) == self.start_ticks and \
+                not _zombie(self.pid):
+            return None
+        return code
 
     def send(self, sig: int) -> None:
         """Signal the child's whole process group."""
@@ -103,7 +118,10 @@ class Child:
                 return None
         assert self.process is not None
         self.process.join(timeout)
-        return self.process.exitcode
+        deadline = time.monotonic() + timeout
+        while self.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)  # the fork server is gone: wait on the kernel's word instead
+        return self.poll()
 
 
 def describe_exit(code: int | None) -> str:

@@ -541,7 +541,9 @@ class WorldNode(Node):
         self.get_logger().info(
             f"finished ({self.finish_reason}) at t = {self.world.time:.1f} s, step "
             f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
-        # The bag first: "finished" tells the orchestrator it may stop us.
+        # The bag first: "finished" tells the orchestrator it may stop us. The bag still gets
+        # the final status (with the whole run's step timing), recorded but not yet published.
+        self.publish_status(publish=False)
         self.close_bag()
         self.publish_status()
 
@@ -551,7 +553,7 @@ class WorldNode(Node):
             return 0.0
         return (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
 
-    def publish_status(self) -> None:
+    def publish_status(self, publish: bool = True) -> None:
         now = self.now_wall()
         values: dict[str, object] = {
             "phase": self.phase,
@@ -578,7 +580,8 @@ class WorldNode(Node):
         status = messages.status_message(self.world.stamp_ns, values,
                                          "ok" if not self.barrier.suspects else "warn",
                                          self.finish_reason or self.phase)
-        self.status_pub.publish(status)
+        if publish:
+            self.status_pub.publish(status)
         self.record(names.STATUS_TOPIC, serialize_message(status))
 
     # -- failures, spawns ----------------------------------------------------------------
