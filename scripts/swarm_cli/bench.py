@@ -469,11 +469,11 @@ def write(report: dict, out: Path) -> tuple[Path, Path]:
     """The measured part into ``out`` (between the marks, keeping the rest), JSON beside it."""
     body = render(report)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists() and BEGIN in out.read_text() and END in out.read_text():
-        text = out.read_text()
-        head, rest = text.split(BEGIN, 1)
-        tail = rest.split(END, 1)[1]
-        text = f"{head}{BEGIN}\n{body}\n{END}{tail}"
+    old = out.read_text() if out.exists() else ""
+    begin = old.find(BEGIN.split(" (", 1)[0])
+    end = old.find(END, begin)
+    if begin >= 0 and end >= 0:
+        text = f"{old[:begin]}{BEGIN}\n{body}\n{END}{old[end + len(END):]}"
     else:
         text = f"# Benchmarks\n\n{BEGIN}\n{body}\n{END}\n"
     out.write_text(text)

@@ -142,16 +142,16 @@ def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
     """(k, 2, 2) blocks to a (2k, 2k) block-diagonal matrix."""
     count = blocks.shape[0]
     full = np.zeros((2 * count, 2 * count))
-    for index in range(count):
-        full[2 * index:2 * index + 2, 2 * index:2 * index + 2] = blocks[index]
+    diagonal = np.arange(count)
+    full.reshape(count, 2, count, 2)[diagonal, :, diagonal, :] = blocks
     return full
 
 
 def _diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
     """The (k, 2, 2) diagonal blocks of a (2k, 2k) matrix."""
     count = matrix.shape[0] // 2
-    return np.array([matrix[2 * i:2 * i + 2, 2 * i:2 * i + 2] for i in range(count)]).reshape(
-        count, 2, 2)
+    diagonal = np.arange(count)
+    return matrix.reshape(count, 2, count, 2)[diagonal, :, diagonal, :]
 
 
 class NeighbourTracker:
@@ -234,8 +234,10 @@ class NeighbourTracker:
         kf.x = self._x.reshape(-1, 1).copy()
         kf.P = _block_diagonal(self._P)
         kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=np.eye(2 * count),
-                   F=np.kron(np.eye(count), F_one),
-                   Q=np.kron(np.diag(q * q + ego_sigma * ego_sigma), np.eye(2)))
+                   # kron(I, F_one) and kron(diag(v), I2), built directly (np.kron was a
+                   # tenth of a robot's step).
+                   F=_block_diagonal(np.broadcast_to(F_one, (count, 2, 2))),
+                   Q=np.diag(np.repeat(q * q + ego_sigma * ego_sigma, 2)))
         return kf
 
     def _associate(self, kf: KalmanFilter, detections: np.ndarray, expected: np.ndarray
