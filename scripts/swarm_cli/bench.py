@@ -129,6 +129,11 @@ def resources(samples: list[Sample], start: float, end: float, robots: int) -> d
     """CPU (share of one core) and memory over [start, end], by role, per robot and in total."""
     window = [s for s in samples if start <= s.at <= end]
     if len(window) < 2:
+        # A short run: the samples just around it (a little more than the stepping).
+        before = [s for s in samples if s.at <= start]
+        after = [s for s in samples if s.at >= end]
+        window = before[-1:] + window + after[:1]
+    if len(window) < 2:
         return {}
     first, last = window[0], window[-1]
     seconds = last.at - first.at

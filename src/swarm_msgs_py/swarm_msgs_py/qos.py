@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Detections, border, cmd_vel and neighbours. In lockstep the world waits for every robot's answer
@@ -62,3 +63,16 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+# The per-step endpoints (a world with N robots has 4 N of them) go without rclpy's default
+# event handlers (incompatible QoS or type, a log line each): every handler is one more
+# waitable that the executor walks in Python on every wake-up, and on the world with 120 robots
+# those walks were a fifth of its time (py-spy, docs/benchmarks.md). Both sides take their QoS
+# from this module, so an incompatible pair cannot arise among our own nodes.
+def quiet_publisher_events() -> PublisherEventCallbacks:
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+def quiet_subscription_events() -> SubscriptionEventCallbacks:
+    return SubscriptionEventCallbacks(use_default_callbacks=False)

@@ -39,12 +39,15 @@ class EchoNode(Node):
         self.robot = names.robot_from_namespace(self.get_namespace())
         self.frame = names.base_link_frame(self.robot)
         self._stop = convert.encode_twist(0.0, 0.0)
-        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
-        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
+        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
+        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
         self.create_subscription(PoseArray, names.BORDER, lambda _data: None, qos.LOCKSTEP_QOS,
-                                 raw=True)
+                                 raw=True, event_callbacks=qos.quiet_subscription_events())
         self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
-                                 qos.LOCKSTEP_QOS, raw=True)
+                                 qos.LOCKSTEP_QOS, raw=True,
+                                 event_callbacks=qos.quiet_subscription_events())
 
     def on_detections(self, data: bytes) -> None:
         if len(data) < 4 + _STAMP.size:

@@ -93,12 +93,15 @@ class RobotNode(Node):
         # Topic names as they appear in error lines, built once rather than per message.
         self._labels = {topic: f"{self.get_namespace()}/{topic}"
                         for topic in (names.BORDER, names.DETECTIONS)}
-        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
-        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
+        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
+        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
         self.create_subscription(PoseArray, names.BORDER, self.on_border, qos.LOCKSTEP_QOS,
-                                 raw=True)
+                                 raw=True, event_callbacks=qos.quiet_subscription_events())
         self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
-                                 qos.LOCKSTEP_QOS, raw=True)
+                                 qos.LOCKSTEP_QOS, raw=True,
+                                 event_callbacks=qos.quiet_subscription_events())
         if self.watchdog_timeout > 0:
             # Wall time, not sim time: when the world is gone, sim time stops too.
             self.create_timer(min(0.25, self.watchdog_timeout / 4), self._watchdog,

@@ -173,17 +173,19 @@ class _RobotLink:
         self.frame = names.base_link_frame(name)
         self.topics = {t: names.robot_topic(name, t) for t in names.ROBOT_TOPICS}
         self.detections = node.create_publisher(PoseArray, self.topics[names.DETECTIONS],
-                                                qos.LOCKSTEP_QOS)
+                                                qos.LOCKSTEP_QOS,
+                                                event_callbacks=qos.quiet_publisher_events())
         self.border = node.create_publisher(PoseArray, self.topics[names.BORDER],
-                                            qos.LOCKSTEP_QOS)
+                                            qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
         # Commands first: within one wake-up the executor serves subscriptions in creation
         # order, and a robot publishes its command before its report.
         self.cmd_vel = node.create_subscription(
             Twist, self.topics[names.CMD_VEL], lambda data: node.on_command(self, data),
-            qos.LOCKSTEP_QOS, raw=True)
+            qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
         self.neighbours = node.create_subscription(
             PoseArray, self.topics[names.NEIGHBOURS], lambda data: node.on_report(self, data),
-            qos.LOCKSTEP_QOS, raw=True)
+            qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
 
     def matched(self) -> bool:
         """Discovered both ways: our readers and writers are matched with the robot's."""
