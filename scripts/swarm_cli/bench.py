@@ -190,7 +190,8 @@ class SwarmCase:
 
 
 def run_swarm(case: SwarmCase, work: Path, max_time: float, scenario: str,
-              quiet: bool, domain_id: int | None = None) -> dict:
+              quiet: bool, domain_id: int | None = None,
+              step_deadline: float | None = None) -> dict:
     """One ``scripts/swarm run`` of the case (its own process: Fast DDS reads its XML profile
     once per process, so runs cannot share one), sampled; the figures of its stepping."""
     from swarm_cli.run import REPO, RunOptions, load_run_scenario
@@ -206,6 +207,8 @@ def run_swarm(case: SwarmCase, work: Path, max_time: float, scenario: str,
         argv.append("--quiet")
     if domain_id is not None:
         argv += ["--domain-id", str(domain_id)]
+    if step_deadline is not None:
+        argv += ["--step-deadline", str(step_deadline)]
     load_before = os.getloadavg()
     began = time.monotonic()
     orchestrator = subprocess.Popen(argv, start_new_session=True)
@@ -503,6 +506,7 @@ class BenchOptions:
     no_floor: bool = False
     quiet: bool = True
     domain_id: int | None = None
+    step_deadline: float | None = None
     argv: tuple[str, ...] = ()
 
 
@@ -525,7 +529,7 @@ def bench(options: BenchOptions) -> int:
               f"{f', {case.per_process} per process' if case.per_process > 1 else ''}",
               flush=True)
         entry = run_swarm(case, work, options.max_time, options.scenario, options.quiet,
-                          options.domain_id)
+                          options.domain_id, options.step_deadline)
         report["swarms"].append(entry)
         print(f"  discovery {entry.get('discovery_s')} s, step median "
               f"{entry.get('step_median_ms')} ms, p95 {entry.get('step_p95_ms')} ms, "

@@ -185,6 +185,8 @@ def parser() -> argparse.ArgumentParser:
                        "ros2_ws/runs/bench-<time>)")
     bench.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID of every run "
                        "(default: random per run)")
+    bench.add_argument("--step-deadline", type=float, help="lockstep deadline per step, wall "
+                       "s (default: the run's, 2 s; a packed thousand needs more)")
     bench.set_defaults(handler=_bench)
     return top
 
