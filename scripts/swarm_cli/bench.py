@@ -501,7 +501,7 @@ class BenchOptions:
     scenario: str = "flat"
     world_sizes: tuple[int, ...] = (100, 1000, 10_000)
     world_steps: int = 20
-    out: Path = Path("docs/benchmarks.md")
+    out: Path | None = None  # default: docs/benchmarks.md of the repository
     work: Path | None = None
     no_floor: bool = False
     quiet: bool = True
@@ -511,7 +511,7 @@ class BenchOptions:
 
 
 def bench(options: BenchOptions) -> int:
-    from swarm_cli.run import RUNS
+    from swarm_cli.run import REPO, RUNS
 
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     work = options.work or RUNS / f"bench-{stamp}"
@@ -546,7 +546,7 @@ def bench(options: BenchOptions) -> int:
             print(f"bench: world tick at {count} robots: {tick['tick_ms']} ms "
                   f"(sense {tick['sense_ms']}, integrate {tick['integrate_ms']})", flush=True)
     report["load_average_end"] = [round(v, 2) for v in os.getloadavg()]
-    page, data = write(report, options.out)
+    page, data = write(report, options.out or REPO / "docs" / "benchmarks.md")
     print(f"bench: {page}\nbench: {data}")
     return code
 
