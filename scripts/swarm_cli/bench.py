@@ -107,12 +107,15 @@ class Sampler(threading.Thread):
 
     def run(self) -> None:
         count = 0
+        remembered: set[str] = set()
         while not self.stop_event.wait(self.period if count else 0.2):
             pids = self._pids()
             cpu = {n: t for n, p in pids.items() if (t := _cpu_ticks(p)) is not None}
             sample = Sample(time.monotonic(), cpu, _machine_busy())
-            if count % self.memory_every == 0:
+            # Memory now and then, and whenever processes came or went (a short run).
+            if count % self.memory_every == 0 or set(pids) != remembered:
                 sample.memory = {n: m for n, p in pids.items() if (m := _memory_kib(p))}
+                remembered = set(pids)
             self.samples.append(sample)
             count += 1
 
@@ -146,10 +149,13 @@ def resources(samples: list[Sample], start: float, end: float, robots: int) -> d
     ours = sum(cpu.values())
     busy = (last.machine[0] - first.machine[0]) / CLOCK_TICKS / seconds
     cores = os.cpu_count() or 1
-    memories = [s.memory for s in window if s.memory] or [s.memory for s in samples if s.memory]
+    # The memory snapshot that saw the most processes (a short run may have none within its
+    # stepping, or one taken before the robots were up), the nearest to the stepping.
+    middle = 0.5 * (start + end)
+    candidates = [s for s in samples if s.memory]
     memory: dict[str, list[float]] = {}
-    if memories:
-        snapshot = memories[len(memories) // 2]
+    if candidates:
+        snapshot = max(candidates, key=lambda s: (len(s.memory), -abs(s.at - middle))).memory
         for name, (rss, pss) in snapshot.items():
             role = _role(name)
             entry = memory.setdefault(role, [0.0, 0.0])
