@@ -101,7 +101,11 @@ def summarize(run_dir: Path, scenario: Scenario, extra: dict, bag: Path | None =
         summary["world"] = {k: last[k] for k in ("finish_reason", "steps_per_second",
                                                  "late_answers", "discovery_time", "contacts",
                                                  "bad_commands", "bad_command_robots",
-                                                 "bag_dropped")
+                                                 "bag_dropped",
+                                                 "steps_timed", "step_wall_median_ms",
+                                                 "step_wall_p95_ms", "step_wall_max_ms",
+                                                 "world_step_median_ms",
+                                                 "timed_from_monotonic", "timed_to_monotonic")
                             if k in last}
         summary["metrics"]["contacts"] = int(float(last.get("contacts", 0)))
     frame = measured["final_frame"]

@@ -85,6 +85,8 @@ class RunOptions:
     cut_host: int | None = None
     cut_at: float | None = None
     restore_after: float | None = None
+    robot_kind: str = "robot"  # "echo": trivial robots that only answer (scripts/swarm bench)
+    robots_per_process: int = 1  # K robot nodes per process (packed mode)
 
 
 def check_options(options: RunOptions) -> None:
@@ -289,6 +291,15 @@ def _run(options: RunOptions, held: list) -> int:
                               "swarm or test run); pass --domain-id")
         domain, guard = reserved
         held.append(guard)
+    if options.robots_per_process < 1:
+        raise OptionError(f"--robots-per-process: must be >= 1, got {options.robots_per_process}")
+    if options.robots_per_process > 1 and (scenario.faults.fail or scenario.faults.replace):
+        # A failure is a dead process; in a packed process it would take K robots with it.
+        raise OptionError("failures and replacements need one process per robot "
+                          "(--robots-per-process 1)")
+    if options.robots_per_process > 1 and options.hosts > 1:
+        raise OptionError("--robots-per-process and --hosts do not mix: a packed process "
+                          "runs on one host")
     started = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = options.run_dir or RUNS / f"{stamp}-{scenario.name}-{scenario.robots}"
@@ -360,15 +371,30 @@ def _run(options: RunOptions, held: list) -> int:
                     "--params-file", str(robot_params),
                     "-p", f"seed:={scenario.seed * 100_003 + index}"]
 
+        module = ROBOT_MODULES[options.robot_kind]
+        process_of = robot_hosts(robot_names, options.robots_per_process)
+
         def launch(name: str) -> None:
             """One robot process, on its host."""
             host = layout.robot_host(name)
             procs.start_robot(name, robot_argv(name, names.robot_index(name)),
                               layout.env(host, "client", log_env), options.robot_niceness,
-                              netns=layout.netns(host))
+                              netns=layout.netns(host), module=module)
             if layout.net is not None:
                 placed[name] = host
                 hosts.update_state(run_dir, robots=placed)
+
+        def start_process(process: str) -> None:
+            """A robot's own process, or (packed mode) one process of several robots."""
+            hosted = [n for n, p in process_of.items() if p == process]
+            if hosted == [process]:
+                launch(process)
+                return
+            argv = ["--kind", options.robot_kind]
+            for name in hosted:
+                argv += ["--robot", f"{name}:{scenario.seed * 100_003 + names.robot_index(name)}"]
+            procs.start_robot(process, [*argv, "--ros-args", "--params-file", str(robot_params)],
+                              client_env, options.robot_niceness, module="swarm_robot.packed")
 
         if layout.net is not None and options.cut_host is not None:
             cuts = hosts.CutSchedule(
@@ -377,12 +403,13 @@ def _run(options: RunOptions, held: list) -> int:
                 lambda host: [n for n, h in placed.items() if h == host
                               and n not in procs.killed], supervisor.report_host_link)
         procs.close_gate()
-        for name in robot_names:
-            launch(name)
+        for process in dict.fromkeys(process_of.values()):
+            start_process(process)
         procs.open_gate()
         launched = time.monotonic()
-        progress.say(f"started {len(robot_names)} robot processes in "
-                     f"{launched - started:.1f} s; waiting for discovery")
+        progress.say(f"started {len(robot_names)} robots in "
+                     f"{len(set(process_of.values()))} processes in {launched - started:.1f} s; "
+                     f"waiting for discovery")
         # Restart a robot only when discovery has stalled without it: while others are still
         # being found, a restart only adds to the traffic.
         # Discovery of N participants through one server takes about N/2 s on 2 cores
@@ -425,8 +452,9 @@ def _run(options: RunOptions, held: list) -> int:
                 progress_at = now
             elif phase == "running":
                 stuck = [m for m in status.get("unresponsive", "").split() if m
-                         and now - procs.children[m].started > stall_limit]
-            for name in stuck:
+                         and now - procs.children[process_of.get(m, m)].started > stall_limit]
+            # A robot's process: in packed mode, one restart for all the robots it holds.
+            for name in dict.fromkeys(process_of.get(m, m) for m in stuck):
                 if name in procs.killed:
                     continue  # it is dead on purpose
                 child = procs.children[name]
@@ -436,7 +464,10 @@ def _run(options: RunOptions, held: list) -> int:
                              f" after {now - child.started:.0f} s ({describe_exit(child.poll())})"
                              f"; restarting it")
                 procs.stop([name], grace=2.0)
-                launch(name)
+                if name in process_of.values():
+                    start_process(name)
+                else:  # spawned during the run: always a process of its own
+                    launch(name)
                 restarts += 1
             if phase != "discovery" and discovery_seconds is None:
                 discovery_seconds = time.monotonic() - launched
@@ -474,8 +505,9 @@ def _run(options: RunOptions, held: list) -> int:
              "filtered": options.filtered, "range_noise": scenario.sensing.range_noise,
              "lockstep": options.lockstep, "domain_id": domain, "wall_time": round(wall, 1),
              "discovery_seconds": round(discovery_seconds, 1) if discovery_seconds else None,
-             "restarts": restarts, "finish_reason": final_status.get("finish_reason",
-                                                                      "interrupted"),
+             "restarts": restarts, "robot_kind": options.robot_kind,
+             "robots_per_process": options.robots_per_process,
+             "finish_reason": final_status.get("finish_reason", "interrupted"),
              "unclean_exits": unclean,
              "faults": {"fail": scenario.faults.fail, "replace": scenario.faults.replace,
                         "keep_bodies": scenario.faults.keep_bodies,
@@ -524,6 +556,23 @@ def _hosts_problem(options: RunOptions) -> str | None:
         return "--cut-at/--restore-after need --cut-host"
     reason = hosts.why_unavailable()
     return f"--hosts {options.hosts}: {reason}" if reason else None
+
+
+ROBOT_MODULES = {"robot": "swarm_robot.robot_node", "echo": "swarm_robot.echo_node"}
+
+
+def robot_hosts(robot_names: list[str], per_process: int) -> dict[str, str]:
+    """Robot -> the name of the process that runs it: itself alone, or ``robots_<a>-<b>``
+    for ``per_process`` robots together (packed mode)."""
+    if per_process <= 1:
+        return {name: name for name in robot_names}
+    hosts = {}
+    for start in range(0, len(robot_names), per_process):
+        group = robot_names[start:start + per_process]
+        host = (group[0] if len(group) == 1 else
+                f"robots_{names.robot_index(group[0])}-{names.robot_index(group[-1])}")
+        hosts.update({name: host for name in group})
+    return hosts
 
 
 def options_from_args(args) -> RunOptions:

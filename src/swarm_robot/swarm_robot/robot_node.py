@@ -72,9 +72,15 @@ def declare_robot_parameters(node: Node) -> RobotParams:
 class RobotNode(Node):
     """Readings in, command and chosen neighbours out, one step at a time."""
 
-    def __init__(self) -> None:
-        super().__init__(names.ROBOT_NODE,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+    def __init__(self, namespace: str | None = None, seed: int | None = None,
+                 start_parameter_services: bool = True) -> None:
+        """``namespace`` and ``seed`` for several robots in one process (``swarm_robot.packed``);
+        alone in its process a robot takes both from its command line."""
+        overrides = [Parameter("use_sim_time", value=True)]
+        if seed is not None:
+            overrides.append(Parameter("seed", value=seed))
+        super().__init__(names.ROBOT_NODE, namespace=namespace, parameter_overrides=overrides,
+                         start_parameter_services=start_parameter_services)
         self.robot = names.robot_from_namespace(self.get_namespace())
         self.frame = names.base_link_frame(self.robot)
         self.params = declare_robot_parameters(self)
@@ -95,12 +101,15 @@ class RobotNode(Node):
         # Topic names as they appear in error lines, built once rather than per message.
         self._labels = {topic: f"{self.get_namespace()}/{topic}"
                         for topic in (names.BORDER, names.DETECTIONS)}
-        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS)
-        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS)
+        self.cmd_pub = self.create_publisher(Twist, names.CMD_VEL, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
+        self.report_pub = self.create_publisher(PoseArray, names.NEIGHBOURS, qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
         self.create_subscription(PoseArray, names.BORDER, self.on_border, qos.LOCKSTEP_QOS,
-                                 raw=True)
+                                 raw=True, event_callbacks=qos.quiet_subscription_events())
         self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
-                                 qos.LOCKSTEP_QOS, raw=True)
+                                 qos.LOCKSTEP_QOS, raw=True,
+                                 event_callbacks=qos.quiet_subscription_events())
         if self.watchdog_timeout > 0:
             # Wall time, not sim time: when the world is gone, sim time stops too.
             self.create_timer(min(0.1, self.watchdog_timeout / 4), self._watchdog,

@@ -130,6 +130,44 @@ def _qos_description(profile) -> QoSDescription:
         depth=profile.depth)
 
 
+class StepTiming:
+    """Wall time of every step (from one integration to the next: the world's own work plus
+    the wait for the robots) and of the world's own part of it (integrate, sense, encode,
+    publish, record), for benchmarks (``scripts/swarm bench``); the first steps are left out
+    (the first waits for every robot's first answer)."""
+
+    WARM_UP = 5
+
+    def __init__(self) -> None:
+        self.walls: list[float] = []
+        self.own: list[float] = []
+        self._last: float | None = None
+        self._first_timed = 0.0
+
+    def step(self, began: float, ended: float) -> None:
+        if self._last is not None:
+            self.walls.append(began - self._last)
+            if len(self.walls) == self.WARM_UP + 1:
+                self._first_timed = self._last
+        self._last = began
+        self.own.append(ended - began)
+
+    def summary(self) -> dict[str, float]:
+        walls = np.asarray(self.walls[self.WARM_UP:])
+        own = np.asarray(self.own[self.WARM_UP:])
+        if walls.size < 2:
+            return {}
+        return {"steps_timed": int(walls.size),
+                "step_wall_median_ms": round(1e3 * float(np.median(walls)), 3),
+                "step_wall_p95_ms": round(1e3 * float(np.percentile(walls, 95)), 3),
+                "step_wall_max_ms": round(1e3 * float(walls.max()), 3),
+                "world_step_median_ms": round(1e3 * float(np.median(own)), 3),
+                # The machine's monotonic clock (the same in every process), s: a benchmark
+                # takes CPU figures of the processes over the stepping only.
+                "timed_from_monotonic": round(self._first_timed, 3),
+                "timed_to_monotonic": round(self._last, 3)}
+
+
 class _RobotLink:
     """The world's publishers and subscriptions for one robot."""
 
@@ -138,17 +176,19 @@ class _RobotLink:
         self.frame = names.base_link_frame(name)
         self.topics = {t: names.robot_topic(name, t) for t in names.ROBOT_TOPICS}
         self.detections = node.create_publisher(PoseArray, self.topics[names.DETECTIONS],
-                                                qos.LOCKSTEP_QOS)
+                                                qos.LOCKSTEP_QOS,
+                                                event_callbacks=qos.quiet_publisher_events())
         self.border = node.create_publisher(PoseArray, self.topics[names.BORDER],
-                                            qos.LOCKSTEP_QOS)
+                                            qos.LOCKSTEP_QOS,
+                                            event_callbacks=qos.quiet_publisher_events())
         # Commands first: within one wake-up the executor serves subscriptions in creation
         # order, and a robot publishes its command before its report.
         self.cmd_vel = node.create_subscription(
             Twist, self.topics[names.CMD_VEL], lambda data: node.on_command(self, data),
-            qos.LOCKSTEP_QOS, raw=True)
+            qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
         self.neighbours = node.create_subscription(
             PoseArray, self.topics[names.NEIGHBOURS], lambda data: node.on_report(self, data),
-            qos.LOCKSTEP_QOS, raw=True)
+            qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
 
     def matched(self) -> bool:
         """Discovered both ways: our readers and writers are matched with the robot's."""
@@ -231,6 +271,7 @@ class WorldNode(Node):
         self._last_truth_xy: np.ndarray | None = None
         self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
+        self.timing = StepTiming()
 
         self.create_timer(self.settings.status_period, self.publish_status, clock=self.steady)
         self.create_timer(0.02, self.tick, clock=self.steady)
@@ -399,6 +440,7 @@ class WorldNode(Node):
 
     def end_step(self) -> None:
         """Integrate the step with the commands received, then start the next one."""
+        began = self.now_wall()
         for name in self.barrier.suspects:
             self.world.stop(name)  # no fresh command: a late robot stands still
         self.world.advance()
@@ -408,6 +450,7 @@ class WorldNode(Node):
             self.finish()
             return
         self.begin_step()
+        self.timing.step(began, self.now_wall())
 
     def free_running_step(self) -> None:
         if self.phase != "running":
@@ -555,7 +598,9 @@ class WorldNode(Node):
         self.get_logger().info(
             f"finished ({self.finish_reason}) at t = {self.world.time:.1f} s, step "
             f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
-        # The bag first: "finished" tells the orchestrator it may stop us.
+        # The bag first: "finished" tells the orchestrator it may stop us. The bag still gets
+        # the final status (with the whole run's step timing), recorded but not yet published.
+        self.publish_status(publish=False)
         self.close_bag()
         self.publish_status()
 
@@ -565,7 +610,7 @@ class WorldNode(Node):
             return 0.0
         return (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
 
-    def publish_status(self) -> None:
+    def publish_status(self, publish: bool = True) -> None:
         now = self.now_wall()
         values: dict[str, object] = {
             "phase": self.phase,
@@ -587,6 +632,7 @@ class WorldNode(Node):
             "finish_reason": self.finish_reason,
             "bag_dropped": self.bag_dropped(),
         }
+        values.update(self.timing.summary())
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):
             if key in self.last_metrics and self.last_metrics[key] is not None:
@@ -594,7 +640,8 @@ class WorldNode(Node):
         status = messages.status_message(self.world.stamp_ns, values,
                                          "ok" if not self.barrier.suspects else "warn",
                                          self.finish_reason or self.phase)
-        self.status_pub.publish(status)
+        if publish:
+            self.status_pub.publish(status)
         self.record(names.STATUS_TOPIC, serialize_message(status))
 
     # -- failures, spawns ----------------------------------------------------------------
