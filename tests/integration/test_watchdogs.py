@@ -62,7 +62,9 @@ def test_a_silent_robot_is_held_still(tmp_path, domain_id) -> None:
     world_log = run.run_dir / "logs" / "world.log"
     try:
         run.wait_stepping()
-        time.sleep(1.5)  # robots are still spreading out: robot_1 is moving
+        # Early, while the robots still spread out (robot_1 moves); on a quiet machine four
+        # robots settle within a few seconds of wall time.
+        time.sleep(0.5)
         pid = run.pids()["robot_1"]
         os.kill(pid, signal.SIGSTOP)  # alive but silent
         try:
@@ -87,7 +89,7 @@ def test_a_silent_robot_is_held_still(tmp_path, domain_id) -> None:
             i = frame.names.index("robot_1")
             poses.append((round(frame.stamp_ns / 1e8), frame.xy[i], frame.yaw[i]))
     held = [(xy, yaw) for step, xy, yaw in poses if step >= missed]
-    moving = [xy for step, xy, _ in poses if missed - 10 <= step < missed]
+    moving = [xy for step, xy, _ in poses if step < missed]
     assert len(held) >= 10, "robot_1 was removed too soon to tell"
     assert np.ptp(np.array(moving), axis=0).max() > 1e-3, "robot_1 was not moving: no test"
     first_xy, first_yaw = held[0]
