@@ -331,12 +331,17 @@ def _locked(path: Path) -> bool:
     """Someone holds a flock on ``path`` (Fast DDS locks a segment's "_el"/"_sl" file for as
     long as its owner lives; its own `fastdds shm clean` tells zombies so)."""
     try:
-        with path.open("ab") as stream:
-            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fd = os.open(path, os.O_RDONLY)  # never O_CREAT: asking must not leave a file behind
     except FileNotFoundError:
         return False
     except OSError:
         return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
     return False
 
 
