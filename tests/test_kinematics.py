@@ -57,3 +57,8 @@ def test_contacts_are_refused_and_counted() -> None:
     free = step_bodies(poses, np.array([[0.5, 0.0], [0.5, 0.0]]), 0.2, ROOM, 0.1)
     assert free.contact_pairs.size == 0
     assert free.poses[1, 0] - free.poses[0, 0] == pytest.approx(0.4)
+
+
+def test_clamp_commands_follows_a_nan_row_as_zero_and_clamps_infinities():
+    clamped = clamp_commands(np.array([[np.nan, 1.0], [np.inf, -np.inf], [0.1, 0.2]]), 0.5, 2.0)
+    np.testing.assert_array_equal(clamped, [[0.0, 0.0], [0.5, -2.0], [0.1, 0.2]])

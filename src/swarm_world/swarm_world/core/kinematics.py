@@ -24,10 +24,16 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 
 
 def clamp_commands(commands: np.ndarray, max_speed: float, max_turn_rate: float) -> np.ndarray:
-    """(n, 2) commands with |u| <= max_speed (m/s) and |omega| <= max_turn_rate (rad/s)."""
+    """(n, 2) commands with |u| <= max_speed (m/s) and |omega| <= max_turn_rate (rad/s).
+
+    A row holding a NaN has no direction and becomes (0, 0), as ``motion.limit_command`` does
+    for one command: so no pose can ever become NaN, whatever was set.
+    """
     commands = np.asarray(commands, dtype=float).reshape(-1, 2)
-    return np.column_stack((np.clip(commands[:, 0], -max_speed, max_speed),
-                            np.clip(commands[:, 1], -max_turn_rate, max_turn_rate)))
+    clamped = np.column_stack((np.clip(commands[:, 0], -max_speed, max_speed),
+                               np.clip(commands[:, 1], -max_turn_rate, max_turn_rate)))
+    clamped[np.isnan(clamped).any(axis=1)] = 0.0
+    return clamped
 
 
 def integrate(poses: np.ndarray, commands: np.ndarray, dt: float) -> np.ndarray:

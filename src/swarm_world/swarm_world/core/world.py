@@ -102,15 +102,12 @@ class World:
     def set_command(self, name: str, u: float, omega: float) -> None:
         """The command (m/s, rad/s) a robot follows from now on; unknown names are ignored.
 
-        Whatever it is, what is followed is within the limits and never NaN (a NaN command is
-        followed as zero), so no pose ever becomes NaN.
+        Whatever it is, what is followed is within the limits and never NaN: :meth:`advance`
+        clamps every command at once (``kinematics.clamp_commands``, NaN -> zero).
         """
         row = self._rows.get(name)
-        if row is None:
-            return
-        body = self.scenario.body
-        u, omega, _ = limit_command(float(u), float(omega), body.max_speed, body.max_turn_rate)
-        self._commands[row] = (u, omega)
+        if row is not None:
+            self._commands[row] = (u, omega)
 
     def stop(self, name: str) -> None:
         self.set_command(name, 0.0, 0.0)
