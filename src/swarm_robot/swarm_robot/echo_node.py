@@ -16,13 +16,11 @@ from __future__ import annotations
 import struct
 import sys
 
-import rclpy
 from geometry_msgs.msg import PoseArray, Twist
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from swarm_msgs_py import convert, names, qos
+from swarm_msgs_py import convert, names, qos, spin
 
 _STAMP = struct.Struct("<iI")  # header stamp (sec, nanosec) after the 4-byte CDR encapsulation
 
@@ -59,21 +57,8 @@ class EchoNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = EchoNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        print(f"echo robot: {error}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv)
+
 
 
 if __name__ == "__main__":

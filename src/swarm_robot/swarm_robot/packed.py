@@ -25,10 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-from swarm_msgs_py import names
+from swarm_msgs_py import names, spin
 
 
 def _robot(text: str) -> tuple[str, int]:
@@ -60,28 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     from swarm_robot.robot_node import RobotNode
 
     node_class = EchoNode if args.kind == "echo" else RobotNode
-    rclpy.init(args=ros_args)
-    nodes = []
-    code = 0
-    executor = SingleThreadedExecutor()
-    try:
-        for name, seed in args.robot:
-            node = node_class(namespace=names.robot_namespace(name), seed=seed,
-                              start_parameter_services=False)
-            nodes.append(node)
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        print(f"robots: {error}", file=sys.stderr)
-        code = 2
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin.run_nodes(
+        lambda: (node_class(namespace=names.robot_namespace(name), seed=seed,
+                            start_parameter_services=False) for name, seed in args.robot),
+        "robots", ros_args)
 
 
 if __name__ == "__main__":

@@ -16,16 +16,13 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray, Twist
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from swarm_msgs_py import convert, names, qos, validate
+from swarm_msgs_py import convert, names, qos, spin, validate
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_robot.core.robot import LAWS, RobotCore, RobotParams
@@ -193,23 +190,8 @@ class RobotNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = RobotNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as error:
-        # One readable line for a bad parameter (a wrong type too), no traceback.
-        print(f"robot: {' '.join(str(error).split())}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin.run_nodes(lambda: [RobotNode()], "robot", argv)
+
 
 
 if __name__ == "__main__":

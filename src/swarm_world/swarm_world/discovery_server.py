@@ -9,27 +9,15 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from swarm_msgs_py import names
+from swarm_msgs_py import names, spin
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    try:
-        # The participant comes with the first node; the node itself only names the process.
-        node = Node(names.DISCOVERY_NODE)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # The participant comes with the first node; the node itself only names the process.
+    return spin.run_nodes(lambda: [Node(names.DISCOVERY_NODE)], "discovery server", argv)
+
 
 
 if __name__ == "__main__":
