@@ -159,14 +159,19 @@ def test_a_rogue_flood_slows_nothing_unbounded(tmp_path, domain_id) -> None:
                "world_cpu_ms_per_step_during": round(1000 * cpu_during, 2),
                "world_rss_mb_before": round(max(before), 1),
                "world_rss_mb_during_max": round(max(during), 1),
-               "bad_commands": int(statuses[-1]["bad_commands"])}
+               "bad_commands": int(statuses[-1]["bad_commands"]),
+               "steps_during": steps_flood,
+               "commands_after_report": int(statuses[-1].get("commands_after_report", -1))}
     print(json.dumps(figures))
     (tmp_path.parent / "rogue_figures.json").write_text(json.dumps(figures))
     # The world keeps stepping (on two shared cores the rogue itself takes CPU: the issue's
     # 20% is reported, not asserted) and its memory does not grow with the flood.
     assert flooded > 0.3 * baseline, figures
     assert max(during) - max(before) < 40.0, figures
-    assert figures["bad_commands"] > 1000
+    # The world takes robot_0's newest command once per step (a history of one: the rest of the
+    # flood never reaches Python), so it counts the bad ones it took and followed, at most one
+    # a step: usually the flood's, sometimes robot_0's own when it came last.
+    assert 10 < figures["bad_commands"] <= steps_flood + 5, figures
     assert "robot_0:" in statuses[-1]["bad_command_robots"]
 
     # Warned at most once a second for robot_0, and its commands were made safe.

@@ -15,6 +15,19 @@ LOCKSTEP_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+# The world's reader of a robot's cmd_vel (the robots publish with LOCKSTEP_QOS: history depth is
+# not part of QoS matching). The world takes a robot's command once per step, the newest one,
+# when the robot's stamped report answers the step, and never on every message
+# (``swarm_msgs_py.polling``): a history of one keeps just that newest one, so a publisher
+# flooding the topic costs DDS's reception and nothing else, and memory stays one sample.
+# Reliable, as LOCKSTEP_QOS: a lost command costs a whole deadline.
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 # /clock, as rclpy's TimeSource subscribes to it: only the newest time matters.
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import MarkerArray
 
-from swarm_msgs_py import convert, messages, names, qos
+from swarm_msgs_py import convert, messages, names, polling, qos
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
@@ -181,14 +181,21 @@ class _RobotLink:
         self.border = node.create_publisher(PoseArray, self.topics[names.BORDER],
                                             qos.LOCKSTEP_QOS,
                                             event_callbacks=qos.quiet_publisher_events())
-        # Commands first: within one wake-up the executor serves subscriptions in creation
-        # order, and a robot publishes its command before its report.
+        # Commands are taken, not delivered: the newest one, once per step (when the robot's
+        # report answers it, or at the step for a robot the step does not wait for), from a
+        # history of one that the executor never waits on, so that a flood of them costs DDS's
+        # reception and never wakes the executor (swarm_msgs_py.polling).
         self.cmd_vel = node.create_subscription(
-            Twist, self.topics[names.CMD_VEL], lambda data: node.on_command(self, data),
-            qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
+            Twist, self.topics[names.CMD_VEL], polling.never_called, qos.COMMAND_QOS, raw=True,
+            event_callbacks=qos.quiet_subscription_events(), callback_group=node.polled)
         self.neighbours = node.create_subscription(
             PoseArray, self.topics[names.NEIGHBOURS], lambda data: node.on_report(self, data),
             qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
+
+    def take_command(self) -> tuple[bytes, int] | None:
+        """The newest command received and not yet taken, with when it was received (ns of
+        ``time.time_ns()``); None if there is none."""
+        return polling.take(self.cmd_vel)
 
     def matched(self) -> bool:
         """Discovered both ways: our readers and writers are matched with the robot's."""
@@ -225,10 +232,14 @@ class WorldNode(Node):
         self.world = World(scenario)
         self.barrier = StepBarrier(self.settings.step_deadline, self.settings.failure_timeout)
         self._step_messages: dict[str, tuple] = {}  # robot -> (publisher, message) of this step
-        self._pending_commands: dict[str, tuple[float, float, bytes]] = {}  # robot -> (u, w, raw)
+        # Robots whose report answered the open step before their command had arrived (the
+        # two come from different writers): their command is taken as soon as it is there.
+        self._owed: set[str] = set()
+        self.commands_after_report = 0  # how often that happened, over the run
+        self._step_opened_ns = 0  # time.time_ns() when the open step's readings went out
+        self.polled = polling.PolledGroup()  # the cmd_vel subscriptions: never in the wait set
         self._resent_at = 0.0
         self._warnings = RateLimit(1.0)  # per robot: bad messages warned once a second
-        self._recorded_command_step: dict[str, int] = {}
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.clock_pub = self.create_publisher(ClockMsg, names.CLOCK_TOPIC, qos.CLOCK_QOS)
@@ -373,6 +384,8 @@ class WorldNode(Node):
                 self.get_logger().info(f"{name} discovered; it joins the lockstep")
         if not self.settings.lockstep:
             return
+        if self._owed:
+            self.take_owed()
         if self.barrier.complete():
             self.end_step()
         elif self.barrier.expired(now):
@@ -408,12 +421,15 @@ class WorldNode(Node):
         """Publish the current step's clock, readings and ground truth; open the barrier."""
         world = self.world
         stamp_ns = world.stamp_ns
+        # Nothing received before this step's readings go out can answer them (a robot's
+        # watchdog stop after a stall, an answer repeated for a resent step).
+        self._step_opened_ns = time.time_ns()
+        self._owed.clear()
         clock = convert.encode_clock(stamp_ns)
         self.clock_pub.publish(clock)
         self.record(names.CLOCK_TOPIC, clock)
         readings = world.sense()
         self._step_messages = {}
-        self._pending_commands = {}  # nothing sent before this step can answer it
         self._resent_at = 0.0
         for name, reading in readings.items():
             link = self.links[name]
@@ -441,6 +457,9 @@ class WorldNode(Node):
     def end_step(self) -> None:
         """Integrate the step with the commands received, then start the next one."""
         began = self.now_wall()
+        for name, link in self.links.items():
+            if not self.barrier.awaits(name):  # not joined yet: whatever it sent last
+                self._take_unawaited(link)
         for name in self.barrier.suspects:
             self.world.stop(name)  # no fresh command: a late robot stands still
         self.world.advance()
@@ -455,18 +474,22 @@ class WorldNode(Node):
     def free_running_step(self) -> None:
         if self.phase != "running":
             return
+        for link in self.links.values():
+            self._take_unawaited(link)
         self.world.advance()
         if self.should_finish():
             self.finish()
             return
         self.begin_step()
 
-    def on_command(self, link: _RobotLink, data: bytes) -> None:
+    def _screen(self, link: _RobotLink, data: bytes) -> tuple[float, float, bytes] | None:
+        """A taken command made safe: (u m/s, omega rad/s, the bytes to record: what is
+        followed), or None if it could not be decoded (warned about)."""
         try:
             u, omega = convert.decode_twist(data, link.topics[names.CMD_VEL], check_finite=False)
         except MessageError as error:
             self._warn_once_a_second(link.name, str(error))
-            return
+            return None
         u, omega, problem = self.world.screen_command(link.name, u, omega)
         if problem:
             # What the world follows, and records: zero for NaN, the limits for inf or huge.
@@ -475,19 +498,67 @@ class WorldNode(Node):
                 f"u = {u:g} m/s, omega = {omega:g} rad/s "
                 f"({self.world.bad_commands.get(link.name, 0)} bad commands so far)")
             data = convert.encode_twist(u, omega)
-        if not self.settings.lockstep or not self.barrier.awaits(link.name):
+        return u, omega, data
+
+    def _take_newest(self, link: _RobotLink, since_ns: int) -> tuple[float, float, bytes] | None:
+        """The newest command the world received from ``link``'s robot at or after
+        ``since_ns`` (``time.time_ns()``) and has not taken yet, made safe; None if there is
+        none. What it takes is gone: one command is taken per robot and step at most."""
+        # The history holds one command; the loop only passes over a stale or undecodable one
+        # (and a few that a flood slipped in meanwhile), and is bounded against a flood of them.
+        for _ in range(8):
+            taken = link.take_command()
+            if taken is None:
+                return None
+            data, received_ns = taken
+            if received_ns < since_ns:
+                continue  # received before the open step's readings went out
+            command = self._screen(link, data)
+            if command is not None:
+                return command
+        return None
+
+    def _take_unawaited(self, link: _RobotLink) -> None:
+        """At the step: the newest command of a robot the step does not wait for (every robot
+        when free-running, one not yet joined in lockstep); with none, it keeps its last."""
+        command = self._take_newest(link, 0)
+        if command is not None:
+            u, omega, data = command
             self.world.set_command(link.name, u, omega)
             self.barrier.command(link.name, self.now_wall())
-            if self._recorded_command_step.get(link.name) != self.world.step:
-                # At most one per robot and step: a flood must not flood the bag.
-                self._recorded_command_step[link.name] = self.world.step
-                self.record(link.topics[names.CMD_VEL], data)
-            return
-        # A Twist carries no stamp: in lockstep a command counts once the stamped report that
-        # follows it answers the open step. Until then the latest one waits, so a stray one
-        # (a robot's watchdog stop after a stall) cannot stand in for the step's answer.
-        self._pending_commands[link.name] = (u, omega, data)
-        self._settle_command(link)
+            self.record(link.topics[names.CMD_VEL], data)
+
+    def _take_answer(self, link: _RobotLink) -> bool:
+        """Take the command of a robot whose report answered the open step; True if it did.
+
+        A Twist carries no stamp: in lockstep a command counts once the stamped report that
+        follows it answers the open step, and it must have been received after the step's
+        readings went out, so that a stray one (a robot's watchdog stop after a stall) cannot
+        stand in for the step's answer. A report can overtake its command (they come from two
+        writers); the robot then owes its command, which :meth:`take_owed` takes as soon as it
+        is there; until then the step waits for it, up to the deadline, as for any answer.
+        """
+        self._owed.discard(link.name)
+        if not self.barrier.reported(link.name) or self.barrier.answered(link.name):
+            return False
+        command = self._take_newest(link, self._step_opened_ns)
+        if command is None:
+            self._owed.add(link.name)
+            return False
+        u, omega, data = command
+        self.world.set_command(link.name, u, omega)
+        self.barrier.command(link.name, self.now_wall())
+        self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is never taken
+        return True
+
+    def take_owed(self) -> None:
+        """Take the commands that reports overtook, if they are there now."""
+        for name in list(self._owed):
+            link = self.links.get(name)
+            if link is None:
+                self._owed.discard(name)
+            elif self._take_answer(link):
+                self.commands_after_report += 1
 
     def _warn_once_a_second(self, robot: str, text: str) -> None:
         """A warning about one robot's messages, at most once a second per robot."""
@@ -496,36 +567,27 @@ class WorldNode(Node):
             self.get_logger().warning(text + (f" [{held} more like it held back]" if held
                                               else ""))
 
-    def _settle_command(self, link: _RobotLink) -> None:
-        """Apply and record the pending command of a robot whose report answered the step."""
-        if not self.barrier.reported(link.name) or self.barrier.answered(link.name):
-            return
-        pending = self._pending_commands.pop(link.name, None)
-        if pending is None:
-            return
-        u, omega, data = pending
-        self.world.set_command(link.name, u, omega)
-        self.barrier.command(link.name, self.now_wall())
-        self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is not recorded
-
     def on_report(self, link: _RobotLink, data: bytes) -> None:
         try:
             report = convert.decode_pose_array(data, link.topics[names.NEIGHBOURS])
         except MessageError as error:
             self._warn_once_a_second(link.name, str(error))
             return
+        if self._owed:
+            self.take_owed()  # an overtaken command has had the time of this report to arrive
         answers = self.barrier.report(link.name, report.stamp_ns, self.now_wall())
         if self.settings.record_detections and answers:
             # Only the answer that counted: not a repeat, not one that came after its step.
             self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
         if answers:
             self.answered.add(link.name)
-            self._settle_command(link)
+            if self.settings.lockstep:
+                self._take_answer(link)
             if self.cut_off.get(link.name) is not None:
                 del self.cut_off[link.name]
                 self.emit([messages.SwarmEvent(self.world.stamp_ns, link.name, "rejoined",
                                                {"step": str(self.world.step)})])
-        if answers and self.phase == "running" and self.barrier.complete():
+        if self.settings.lockstep and self.phase == "running" and self.barrier.complete():
             # Nothing else to wait for: step now rather than at the next tick.
             self.end_step()
 
@@ -626,6 +688,7 @@ class WorldNode(Node):
             "late_answers": self.late_total,
             "bad_commands": sum(self.world.bad_commands.values()),
             "bad_command_robots": [f"{r}:{n}" for r, n in sorted(self.world.bad_commands.items())],
+            "commands_after_report": self.commands_after_report,
             "wall_time": round(now - self.started_wall, 2),
             "discovery_time": round(self.discovered_at - self.started_wall, 2)
             if self.discovered_at is not None else -1.0,
@@ -659,7 +722,7 @@ class WorldNode(Node):
         keep = self.settings.keep_failed_bodies
         pose = self.world.remove(robot, keep_body=keep)
         self.barrier.forget(robot)
-        self._pending_commands.pop(robot, None)
+        self._owed.discard(robot)
         self.cut_off.pop(robot, None)
         self.joined.discard(robot)
         link = self.links.pop(robot, None)
