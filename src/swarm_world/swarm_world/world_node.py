@@ -551,14 +551,17 @@ class WorldNode(Node):
         self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is never taken
         return True
 
-    def take_owed(self) -> None:
-        """Take the commands that reports overtook, if they are there now."""
+    def take_owed(self) -> bool:
+        """Take the commands that reports overtook, if they are there now; True if any was."""
+        took = False
         for name in list(self._owed):
             link = self.links.get(name)
             if link is None:
                 self._owed.discard(name)
             elif self._take_answer(link):
                 self.commands_after_report += 1
+                took = True
+        return took
 
     def _warn_once_a_second(self, robot: str, text: str) -> None:
         """A warning about one robot's messages, at most once a second per robot."""
@@ -573,8 +576,8 @@ class WorldNode(Node):
         except MessageError as error:
             self._warn_once_a_second(link.name, str(error))
             return
-        if self._owed:
-            self.take_owed()  # an overtaken command has had the time of this report to arrive
+        # An overtaken command has had the time of this report to arrive.
+        took = bool(self._owed) and self.take_owed()
         answers = self.barrier.report(link.name, report.stamp_ns, self.now_wall())
         if self.settings.record_detections and answers:
             # Only the answer that counted: not a repeat, not one that came after its step.
@@ -587,8 +590,11 @@ class WorldNode(Node):
                 del self.cut_off[link.name]
                 self.emit([messages.SwarmEvent(self.world.stamp_ns, link.name, "rejoined",
                                                {"step": str(self.world.step)})])
-        if self.settings.lockstep and self.phase == "running" and self.barrier.complete():
-            # Nothing else to wait for: step now rather than at the next tick.
+        if ((answers or took) and self.settings.lockstep and self.phase == "running"
+                and self.barrier.complete()):
+            # Nothing else to wait for: step now rather than at the next tick. Only on an
+            # answer: with every robot suspect (a cut host) a stale report must not step the
+            # world, or the world outruns the robots' answers and they never rejoin.
             self.end_step()
 
     # -- ground truth, markers, metrics, status ------------------------------------------
