@@ -48,20 +48,49 @@ def _noisy_polar(body_xy: np.ndarray, noise: NoiseModel, rng: np.random.Generato
     Without going through polar coordinates: the point scaled, then rotated by the bearing
     error (the same numbers as hypot/arctan2 and back, to rounding, at a third of the cost).
     """
-    draws = rng.standard_normal((body_xy.shape[0], 2))
-    scale = np.maximum(1.0 + noise.range_fraction * draws[:, 0], 0.0)
+    return _noisy_xy(body_xy[:, 0].copy(), body_xy[:, 1].copy(), noise, rng)
+
+
+def _noisy_xy(body_x: np.ndarray, body_y: np.ndarray, noise: NoiseModel,
+              rng: np.random.Generator) -> np.ndarray:
+    """:func:`_noisy_polar` of the points (body_x, body_y) (1-d, overwritten), as one (k, 2)
+    array: the same operations in the same order, with fewer temporaries."""
+    draws = rng.standard_normal((body_x.shape[0], 2))
+    scale = noise.range_fraction * draws[:, 0]
+    scale += 1.0
+    np.maximum(scale, 0.0, out=scale)
     turn = noise.bearing * draws[:, 1]
-    cos, sin = np.cos(turn), np.sin(turn)
-    x, y = body_xy[:, 0] * scale, body_xy[:, 1] * scale
-    return np.column_stack((cos * x - sin * y, sin * x + cos * y))
+    cos = np.cos(turn)
+    sin = np.sin(turn, out=turn)
+    x = np.multiply(body_x, scale, out=body_x)
+    y = np.multiply(body_y, scale, out=body_y)
+    noisy = np.empty((body_x.shape[0], 2))
+    first, second = np.multiply(cos, x, out=draws[:, 0]), np.multiply(sin, y, out=scale)
+    np.subtract(first, second, out=noisy[:, 0])  # cos x - sin y
+    first, second = np.multiply(sin, x, out=draws[:, 0]), np.multiply(cos, y, out=scale)
+    np.add(first, second, out=noisy[:, 1])  # sin x + cos y
+    return noisy
 
 
 def split_rows(array: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
     """``array`` cut into consecutive pieces of ``counts`` rows (views), like ``np.split`` at
-    the cumulative counts, without its per-piece overhead (10 000 pieces a step)."""
-    ends = np.cumsum(counts).tolist()
-    starts = [0, *ends[:-1]]
+    the cumulative counts, without its per-piece overhead (10 000 pieces a step).
+
+    Where most counts are zero (border readings: only robots near a wall have any), only the
+    non-empty pieces are cut; the others are all the same empty view.
+    """
+    counts = np.asarray(counts)
     empty = array[:0]
+    ends = np.cumsum(counts)
+    filled = np.flatnonzero(counts)
+    if 2 * filled.size < counts.size:
+        pieces = [empty] * counts.size
+        for row, end, size in zip(filled.tolist(), ends[filled].tolist(),
+                                  counts[filled].tolist()):
+            pieces[row] = array[end - size:end]
+        return pieces
+    ends = ends.tolist()
+    starts = [0, *ends[:-1]]
     return [array[a:b] if b > a else empty for a, b in zip(starts, ends)]
 
 
@@ -87,13 +116,25 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     # Everything at once (the per-robot loop cost ~20 ms a step at 100 robots): each pair in
     # the observer's body frame, noise for the pairs in range, then a shuffle within each
     # observer's readings (random keys, sorted per observer) so order leaks no identity.
-    gap_x = bodies[target, 0] - poses[observer, 0]
-    gap_y = bodies[target, 1] - poses[observer, 1]
-    cos, sin = np.cos(poses[observer, 2]), np.sin(poses[observer, 2])
-    body_xy = np.column_stack((cos * gap_x + sin * gap_y, -sin * gap_x + cos * gap_y))
-    noisy = _noisy_polar(body_xy, noise, rng)
-    noisy = noisy[_shuffle_within(observer, rng.random(observer.size))]
-    return split_rows(noisy, np.bincount(observer, minlength=count))
+    # What depends on the observer only (its heading's cosine and sine) once per robot, then
+    # gathered; gathers with take from contiguous columns (2-d fancy indexing costs up to
+    # 30 times more).
+    body_x, body_y = np.ascontiguousarray(bodies[:, 0]), np.ascontiguousarray(bodies[:, 1])
+    heading = np.ascontiguousarray(poses[:, 2])
+    cos, sin = np.cos(heading).take(observer), np.sin(heading).take(observer)
+    gap_x = body_x.take(target)
+    gap_x -= body_x.take(observer)
+    gap_y = body_y.take(target)
+    gap_y -= body_y.take(observer)
+    along = cos * gap_x
+    along += sin * gap_y
+    across = cos * gap_y
+    across -= sin * gap_x  # = -sin gap_x + cos gap_y, bit for bit
+    noisy = _noisy_xy(along, across, noise, rng)
+    noisy = np.take(noisy, _shuffle_within(observer, rng.random(observer.size)), axis=0)
+    # observer is sorted: its counts are the steps of a search, cheaper than a bincount.
+    ends = np.searchsorted(observer, np.arange(1, count + 1))
+    return split_rows(noisy, np.diff(ends, prepend=0))
 
 
 def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
@@ -107,34 +148,96 @@ def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
     instead of the n x m distance matrix (800 MB at 10 000 robots).
     """
     count = observers.shape[0]
-    if count == 0 or bodies.shape[0] < 2:
+    total = bodies.shape[0]
+    if count == 0 or total < 2:
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty
+    if total >= 2**31:
+        raise ValueError(f"pairs_within: at most 2**31 - 1 bodies, got {total}")
+    bodies = np.asarray(bodies, dtype=float)
     # The tree's own distance may differ from hypot in the last bit: ask a hair further, then
-    # decide with hypot.
-    found = cKDTree(bodies).query_pairs(radius * (1.0 + 1e-9), output_type="ndarray")
+    # decide as hypot does. An unbalanced tree builds in half the time and finds the same pairs.
+    tree = cKDTree(bodies, balanced_tree=False, compact_nodes=False)
+    found = tree.query_pairs(radius * (1.0 + 1e-9), output_type="ndarray")
     first, second = found[:, 0], found[:, 1]  # first < second
-    # Both directions, where the observer is a live robot (not a static body).
+    # Decided once per unordered pair: the gap one way is exactly minus the gap the other way
+    # (IEEE subtraction), and hypot ignores signs, so both directions get the same answer.
+    body_x, body_y = np.ascontiguousarray(bodies[:, 0]), np.ascontiguousarray(bodies[:, 1])
+    close = closer_than(body_x.take(second) - body_x.take(first),
+                        body_y.take(second) - body_y.take(first), radius)
+    first, second = first[close], second[close]
+    # Both directions, where the observer is a live robot (not a static body), as one key
+    # observer << bits | target: sorting the keys (no argsort, nothing to gather) gives the
+    # order of np.lexsort((target, observer)) at a fraction of its cost, and 32-bit keys
+    # (up to 65 536 bodies) sort twice as fast as 64-bit ones.
     forward = first < count
     backward = second < count
-    observer = np.concatenate((first[forward], second[backward]))
-    target = np.concatenate((second[forward], first[backward]))
-    gap = bodies[target] - observers[observer]
-    close = np.hypot(gap[:, 0], gap[:, 1]) < radius
-    observer, target = observer[close], target[close]
-    # One integer key rather than np.lexsort((target, observer)): the same order, 3x faster.
-    order = np.argsort(observer.astype(np.int64) * bodies.shape[0] + target)
-    return observer[order].astype(np.intp), target[order].astype(np.intp)
+    bits, kind = (16, np.uint32) if total <= 2**16 else (32, np.int64)
+    first, second = first.astype(kind), second.astype(kind)
+    keys = np.concatenate(((first[forward] << kind(bits)) | second[forward],
+                           (second[backward] << kind(bits)) | first[backward]))
+    keys.sort()
+    return ((keys >> kind(bits)).astype(np.intp),
+            (keys & kind((1 << bits) - 1)).astype(np.intp))
+
+
+def closer_than(gap_x: np.ndarray, gap_y: np.ndarray, radius: float) -> np.ndarray:
+    """``np.hypot(gap_x, gap_y) < radius``, the same booleans, mostly without the hypot.
+
+    The squared length decides wherever it is clearly on one side (its rounding error is a
+    few 1e-16 of it; hypot's is below one unit in the last place): only the gaps within
+    1e-12 (relative) of the radius go through hypot, which costs 30 times a multiplication.
+    """
+    radius = float(radius)
+    if not 1e-100 < radius < 1e100:
+        return np.hypot(gap_x, gap_y) < radius
+    squared = gap_x * gap_x
+    squared += gap_y * gap_y
+    close = squared < radius * radius * (1.0 - 1e-12)
+    unsure = np.flatnonzero(~close & (squared <= radius * radius * (1.0 + 1e-12)))
+    close[unsure] = np.hypot(gap_x[unsure], gap_y[unsure]) < radius
+    return close
 
 
 def _shuffle_within(observer: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """The order of ``np.lexsort((keys, observer))`` (``observer`` sorted): by observer, then
-    by key. A sort by key and then a stable sort by observer give it at a third of the cost."""
-    by_key = np.argsort(keys)
-    # numpy sorts 16-bit integers stably by radix, in linear time.
-    rows = observer[by_key]
-    rows = rows.astype(np.uint16) if observer.size and observer[-1] < 2**16 else rows
-    return by_key[np.argsort(rows, kind="stable")]
+    """The order of ``np.lexsort((keys, observer))`` (``observer`` sorted, ``keys`` in [0, 1)):
+    by observer, then by key.
+
+    One 64-bit integer per reading: the observer in the high bits, then the key's leading
+    bits, then (where they fit) the reading's own index, so that a plain sort (no argsort)
+    gives the order; otherwise a stable argsort, which exploits that the observers are already
+    in order. Truncating a key keeps the order of unequal keys or makes them equal, never swaps
+    them, so the result is exact unless two readings of one observer end up with the same
+    integer (odds ~4e-4 a step at 10 000 robots); then the exact lexsort decides.
+    """
+    size = observer.size
+    if size == 0:
+        return np.zeros(0, dtype=np.intp)
+    observer_bits = max(int(observer[-1]).bit_length(), 1)
+    index_bits = max(int(size - 1).bit_length(), 1)
+    # rng.random's doubles are multiples of 2**-53: key * 2**53 is their exact integer.
+    whole = (np.asarray(keys) * 2.0**53).astype(np.uint64)
+    if 64 - observer_bits - index_bits >= 32:
+        key_bits = 64 - observer_bits - index_bits
+        whole >>= np.uint64(53 - key_bits) if key_bits < 53 else np.uint64(0)
+        combined = observer.astype(np.uint64) << np.uint64(64 - observer_bits)
+        combined |= whole << np.uint64(index_bits)
+        combined |= np.arange(size, dtype=np.uint64)
+        combined.sort()
+        leading = combined >> np.uint64(index_bits)
+        if np.any(leading[1:] == leading[:-1]):
+            return np.lexsort((keys, observer))
+        return (combined & np.uint64((1 << index_bits) - 1)).astype(np.intp)
+    key_bits = 64 - observer_bits
+    if key_bits < 32:  # too many observers for the keys' leading bits to separate readings
+        return np.lexsort((keys, observer))
+    whole >>= np.uint64(53 - key_bits) if key_bits < 53 else np.uint64(0)
+    combined = (observer.astype(np.uint64) << np.uint64(key_bits)) | whole
+    order = np.argsort(combined, kind="stable")
+    in_order = combined[order]
+    if np.any(in_order[1:] == in_order[:-1]):
+        return np.lexsort((keys, observer))
+    return order
 
 
 def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise: NoiseModel,
@@ -144,10 +247,18 @@ def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise:
     One reading per ring closer than SB, ordered by ring (wall first). The direction is the
     border's tangent, oriented so that free space is on its left, in radians in the body frame.
     """
+    return list(zip(*border_readings(poses, free_space, radius, noise, rng)))
+
+
+def border_readings(poses: np.ndarray, free_space: FreeSpace, radius: float,
+                    noise: NoiseModel, rng: np.random.Generator
+                    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """:func:`sense_border` as two lists (every robot's points, every robot's directions),
+    without a tuple per robot: the world puts them straight into its readings."""
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     near = free_space.nearest_border(poses[:, :2], within=radius)
     if poses.shape[0] == 0:
-        return []
+        return [], []
     # Per reading, vectorised; a stable sort by robot keeps each robot's rings in ring order.
     order = np.argsort(near.robot, kind="stable")
     robots = np.asarray(near.robot, dtype=int)[order]
@@ -160,4 +271,4 @@ def sense_border(poses: np.ndarray, free_space: FreeSpace, radius: float, noise:
     tangents = wrap_angle(np.asarray(near.tangents)[order] - poses[robots, 2]
                           + noise.bearing * rng.standard_normal(robots.size))
     counts = np.bincount(robots, minlength=poses.shape[0])
-    return list(zip(split_rows(noisy, counts), split_rows(tangents, counts)))
+    return split_rows(noisy, counts), split_rows(tangents, counts)
