@@ -47,6 +47,40 @@ class FreeSpace:
         self._lengths = np.array([ring.length for ring in self.rings])
         shapely.prepare(self.polygon)
         shapely.prepare(self.boundary)
+        self._bands: dict[float, Polygon] = {}
+
+    def near_border(self, xy: np.ndarray, within: float) -> np.ndarray:
+        """(n,) a cheap superset of the points closer than ``within`` metres to the border.
+
+        Every point closer is in it; a few a little farther may be too (they need the exact
+        distance, as do the ones in it). Cheaper than the exact distance because it builds no
+        shapely point: one point-in-polygon test on the coordinates, against the border
+        grown by a margin (a band, kept per distance).
+        """
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        band = self._band(within)
+        if band is None:
+            return np.ones(xy.shape[0], dtype=bool)
+        return shapely.contains_xy(band, xy[:, 0], xy[:, 1])
+
+    def _band(self, within: float) -> Polygon | None:
+        """The border grown by a little more than ``within`` (None: everything is near)."""
+        within = float(within)
+        if within in self._bands:
+            return self._bands[within]
+        if not np.isfinite(within):
+            band = None
+        else:
+            # GEOS approximates the round parts of a buffer by chords (with vertices on the
+            # arc, so inside it by up to 1 - cos(pi / 4 quad_segs) = 0.5% of the distance at
+            # 8) and simplifies the input by up to 1% of it: a 5% margin keeps the band a
+            # superset of the points within the distance.
+            band = self.boundary.buffer(1.05 * max(within, 0.0) + 1e-9, quad_segs=8)
+            shapely.prepare(band)
+        if len(self._bands) > 8:
+            self._bands.clear()
+        self._bands[within] = band
+        return band
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
         """(n,) whether each point is in free space (not on or beyond the border)."""
@@ -60,18 +94,27 @@ class FreeSpace:
 
     def discs_fit(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """(n,) whether a disc of ``radius`` metres at each point lies inside free space."""
-        return self.contains(xy) & (self.distance_to_border(xy) >= radius)
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        fit = self.contains(xy)
+        # Only a point near the border can be too near it: the exact distance for those.
+        near = np.flatnonzero(fit & self.near_border(xy, radius))
+        fit[near] = self.distance_to_border(xy[near]) >= radius
+        return fit
 
     def nearest_border(self, xy: np.ndarray, within: float) -> BorderPoints:
         """The nearest point of every ring closer than ``within`` metres to each point."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        points = shapely.points(xy)
+        # Exact distances only for the points near the border (at 10 000 robots on a lattice,
+        # a few hundred): making a shapely point for every robot cost more than all the rest.
+        candidates = np.flatnonzero(self.near_border(xy, within))
+        points = shapely.points(xy[candidates])
         rows: list[tuple[np.ndarray, ...]] = []
         for ring_index, (ring, length) in enumerate(zip(self.rings, self._lengths)):
-            near = np.flatnonzero(shapely.distance(ring, points) < within)
-            if near.size == 0:
+            close = np.flatnonzero(shapely.distance(ring, points) < within)
+            if close.size == 0:
                 continue
-            along = shapely.line_locate_point(ring, points[near])
+            near = candidates[close]
+            along = shapely.line_locate_point(ring, points[close])
             foot = shapely.get_coordinates(shapely.line_interpolate_point(ring, along))
             # The tangent from two points just around the foot; rings are closed, so wrap.
             step = min(1e-3, 0.25 * length)

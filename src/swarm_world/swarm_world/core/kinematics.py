@@ -9,7 +9,7 @@ does whenever nothing blocks it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -54,11 +54,14 @@ class StepOutcome:
         poses: (n, 3) poses after the step.
         wall_blocked: (n,) robots whose move would have left free space; they only turned.
         contact_pairs: (k, 2) index pairs whose discs would have touched; both only turned.
+        tree: a k-d tree over the final positions followed by the static discs (``None``
+            without robots), for whoever needs more neighbour queries of the same step.
     """
 
     poses: np.ndarray
     wall_blocked: np.ndarray
     contact_pairs: np.ndarray
+    tree: cKDTree | None = field(default=None, repr=False, compare=False)
 
 
 def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: FreeSpace,
@@ -81,14 +84,18 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     proposed = integrate(poses, commands, dt)
     moved = np.any(np.abs(proposed[:, :2] - poses[:, :2]) > 0.0, axis=1)
-    wall_blocked = moved & ~free_space.discs_fit(proposed[:, :2], radius)
+    wall_blocked = moved.copy()
+    wall_blocked[moved] = ~free_space.discs_fit(proposed[moved, :2], radius)
     proposed[wall_blocked, :2] = poses[wall_blocked, :2]
     contacts: set[tuple[int, int]] = set()
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
     count = poses.shape[0]
+    tree = None
     while count:
         everything = np.vstack((proposed[:, :2], static_xy))
-        pairs = cKDTree(everything).query_pairs(2.0 * radius, output_type="ndarray")
+        # Unbalanced: half the build time, the same pairs (their order does not matter here).
+        tree = cKDTree(everything, balanced_tree=False, compact_nodes=False)
+        pairs = tree.query_pairs(2.0 * radius, output_type="ndarray")
         pairs = pairs[pairs[:, 0] < count] if pairs.size else pairs
         if pairs.size == 0:
             break
@@ -100,4 +107,4 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
             break  # only bodies that did not move overlap: nothing a revert can fix
         proposed[reverting, :2] = poses[reverting, :2]
     pair_array = np.array(sorted(contacts), dtype=int).reshape(-1, 2)
-    return StepOutcome(proposed, wall_blocked, pair_array)
+    return StepOutcome(proposed, wall_blocked, pair_array, tree)

@@ -311,6 +311,35 @@ def min_pairwise_distance(xy: np.ndarray) -> float:
     return float(nearest.min()) if len(nearest) else math.inf
 
 
+def min_pairwise_distance_below(xy: np.ndarray, below: float,
+                                tree: cKDTree | None = None) -> float:
+    """``min(below, min_pairwise_distance(xy))``, the same number, for a running minimum.
+
+    Only the pairs closer than ``below`` metres are looked at, and usually there are none:
+    at 10 000 robots this is a few times cheaper than every robot's nearest neighbour.
+
+    Args:
+        xy: (n, 2) robot positions, metres, world frame.
+        below: the minimum so far, metres (``inf``: none yet).
+        tree: a ``cKDTree`` over exactly ``xy``, to reuse one already built.
+    """
+    below = float(below)
+    pts = _as_xy(xy)
+    if not below < math.inf:
+        return min(below, min_pairwise_distance(pts))
+    if below <= 0.0 or len(pts) < 2:
+        return below
+    tree = cKDTree(pts) if tree is None else tree
+    # A hair further than asked (the tree's own distance test may round the other way), then
+    # the distances themselves from the nearest-neighbour query that min_pairwise_distance
+    # makes, for the robots concerned only: the same numbers, bit for bit.
+    pairs = tree.query_pairs(below * (1.0 + 1e-9), output_type="ndarray")
+    if pairs.size == 0:
+        return below
+    distances, _ = tree.query(pts[np.unique(pairs)], k=2)
+    return min(below, float(np.min(distances[:, 1])))
+
+
 # ---------------------------------------------------------------------------------- free space
 
 

@@ -7,6 +7,7 @@ sim time, ``step * dt``.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -21,7 +22,7 @@ from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, step_bodies
 from swarm_world.core.placement import spread
 from swarm_world.core.scenario import Scenario
-from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
+from swarm_world.core.sensing import NoiseModel, border_readings, sense_robots
 
 
 class Reading(NamedTuple):
@@ -33,6 +34,11 @@ class Reading(NamedTuple):
     detections: np.ndarray  # (k, 2) other robots, shuffled
     border_feet: np.ndarray  # (m, 2) nearest point of each ring within SB
     border_tangents: np.ndarray  # (m,) border direction there, free space on the left
+
+
+# Reading from a (detections, feet, tangents) tuple, called from C: a third of the cost of
+# Reading(*fields) when 10 000 are made a step.
+_reading = partial(tuple.__new__, Reading)
 
 
 class World:
@@ -117,9 +123,8 @@ class World:
         poses = self._poses
         radius = self.scenario.sensing.radius
         detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy())
-        borders = sense_border(poses, self.free_space, radius, self.noise, self.rng)
-        return {name: Reading(seen, *border)
-                for name, seen, border in zip(self._names, detections, borders)}
+        feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
+        return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
     def advance(self) -> None:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
@@ -131,7 +136,9 @@ class World:
         self.contacts += len(outcome.contact_pairs)
         self.wall_blocks += int(outcome.wall_blocked.sum())
         everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
-        self.min_distance = min(self.min_distance, metrics.min_pairwise_distance(everyone))
+        # The tree of the contact check is over exactly these points.
+        self.min_distance = metrics.min_pairwise_distance_below(everyone, self.min_distance,
+                                                                outcome.tree)
         self.step += 1
 
     def remove(self, name: str, keep_body: bool = False) -> np.ndarray:
