@@ -62,3 +62,16 @@ def test_contacts_are_refused_and_counted() -> None:
 def test_clamp_commands_follows_a_nan_row_as_zero_and_clamps_infinities():
     clamped = clamp_commands(np.array([[np.nan, 1.0], [np.inf, -np.inf], [0.1, 0.2]]), 0.5, 2.0)
     np.testing.assert_array_equal(clamped, [[0.0, 0.0], [0.5, -2.0], [0.1, 0.2]])
+
+
+@pytest.mark.parametrize("radius", [0.125, 0.375, 2.5])  # exact in binary: "touching" is exact
+def test_discs_fit_is_the_exact_test_including_discs_touching_a_wall(radius: float) -> None:
+    # The band round the border only spares the exact distance where it is not needed.
+    rng = np.random.default_rng(8)
+    xy = np.vstack((rng.uniform(-5.5, 5.5, (3000, 2)) * [1.0, 0.5] + [0.0, 2.5],
+                    [[0.0, radius], [-5.0 + radius, 2.5], [2.0, 2.5 + radius], [0.0, 5.0]]))
+    exact = ROOM.contains(xy) & (ROOM.distance_to_border(xy) >= radius)
+    np.testing.assert_array_equal(ROOM.discs_fit(xy, radius), exact)
+    assert exact[-3] and not exact[-1]  # exactly touching the wall fits; on it does not
+    near = ROOM.near_border(xy, radius)
+    assert near[ROOM.distance_to_border(xy) < radius].all()  # a superset

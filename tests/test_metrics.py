@@ -505,3 +505,15 @@ def test_coincident_robots_do_not_crash() -> None:
     assert out["holes"] == 0
     assert out["components"] == 1
     assert out["coverage"] == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("below", [math.inf, 0.3, 0.05, 0.0, 5.0])
+def test_min_pairwise_distance_below_is_the_running_minimum_bit_for_bit(below: float) -> None:
+    from scipy.spatial import cKDTree
+    rng = np.random.default_rng(9)
+    xy = rng.uniform(0, 20, (800, 2))
+    for points in (xy, np.vstack((xy, xy[:1])), xy[:1], xy[:0]):
+        expected = min(below, m.min_pairwise_distance(points))
+        assert m.min_pairwise_distance_below(points, below) == expected
+        if len(points):
+            assert m.min_pairwise_distance_below(points, below, cKDTree(points)) == expected

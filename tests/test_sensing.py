@@ -4,11 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 from shapely.geometry import box
 from shapely.geometry.polygon import orient
 
 from swarm_world.core.geometry import FreeSpace
-from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
+from swarm_world.core.sensing import (
+    NoiseModel,
+    _shuffle_within,
+    border_readings,
+    closer_than,
+    pairs_within,
+    sense_border,
+    sense_robots,
+    split_rows,
+)
 
 EXACT = NoiseModel(0.0, 0.0)
 
@@ -88,3 +98,102 @@ def test_the_spatial_index_gives_what_all_pairs_gave(count: int) -> None:
         assert mine.shape == theirs.shape
         np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12)
     assert fast[-2].shape == (1, 2)  # the static body at 2 m, not the robot at 2.5 m
+
+
+# ----------------------------------------------------- the fast paths, each against the plain one
+
+
+def _brute_pairs(observers: np.ndarray, bodies: np.ndarray, radius: float):
+    gaps = bodies[None, :, :] - observers[:, None, :]
+    seen = np.hypot(gaps[..., 0], gaps[..., 1]) < radius
+    seen[np.arange(len(observers)), np.arange(len(observers))] = False
+    return np.nonzero(seen)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pairs_within_is_brute_force_on_a_grid_with_pairs_exactly_at_the_radius(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    # Points on a 0.5 m grid (many gaps of exactly 2.5 m: not seen) and on cell-sized steps,
+    # plus random ones and static bodies after the robots.
+    grid = np.stack(np.meshgrid(np.arange(12) * 0.5, np.arange(9) * 0.5), -1).reshape(-1, 2)
+    robots = np.vstack((grid, rng.uniform(0, 6, (150, 2)), [[10.0, 10.0], [12.5, 10.0]]))
+    bodies = np.vstack((robots, rng.uniform(0, 6, (7, 2)), [[10.0, 7.5]]))
+    observer, target = pairs_within(robots, bodies, 2.5)
+    expected = _brute_pairs(robots, bodies, 2.5)
+    np.testing.assert_array_equal(observer, expected[0])
+    np.testing.assert_array_equal(target, expected[1])
+    assert observer.dtype == target.dtype == np.intp
+    # A tree over other points is not trusted; one over these points gives the same pairs.
+    stale = cKDTree(bodies + 0.01)
+    for tree in (stale, cKDTree(bodies)):
+        again = pairs_within(robots, bodies, 2.5, tree)
+        np.testing.assert_array_equal(again[0], expected[0])
+        np.testing.assert_array_equal(again[1], expected[1])
+
+
+def test_pairs_within_past_65536_bodies_uses_wide_keys_and_gives_the_same_order() -> None:
+    rng = np.random.default_rng(3)
+    bodies = rng.uniform(0, 1500, (70_000, 2))  # sparse: ~1 neighbour within 3 m each
+    observer, target = pairs_within(bodies, bodies, 3.0)
+    tree = cKDTree(bodies)
+    reference = tree.sparse_distance_matrix(tree, 3.0, output_type="ndarray")
+    i, j = reference["i"], reference["j"]
+    gap = bodies[j] - bodies[i]
+    keep = (i != j) & (np.hypot(gap[:, 0], gap[:, 1]) < 3.0)
+    order = np.lexsort((j[keep], i[keep]))
+    np.testing.assert_array_equal(observer, i[keep][order])
+    np.testing.assert_array_equal(target, j[keep][order])
+
+
+def test_closer_than_is_hypot_including_gaps_a_hair_either_side_of_the_radius() -> None:
+    rng = np.random.default_rng(4)
+    radius = 2.5
+    angle = rng.uniform(-np.pi, np.pi, 20_000)
+    length = radius * (1.0 + rng.choice([-1, 1], angle.size) * 10.0 ** rng.uniform(-17, -10,
+                                                                                    angle.size))
+    gap_x, gap_y = length * np.cos(angle), length * np.sin(angle)
+    gap_x = np.concatenate((gap_x, [2.5, 0.0, -2.5, 1.5, 0.0], rng.uniform(-5, 5, 1000)))
+    gap_y = np.concatenate((gap_y, [0.0, 2.5, 0.0, 2.0, 0.0], rng.uniform(-5, 5, 1000)))
+    expected = np.hypot(gap_x, gap_y) < radius
+    np.testing.assert_array_equal(closer_than(gap_x, gap_y, radius), expected)
+    assert 0 < expected.sum() < expected.size  # both sides are present
+    for odd in (0.0, 1e-120, np.inf):
+        np.testing.assert_array_equal(closer_than(gap_x, gap_y, odd), np.hypot(gap_x, gap_y) < odd)
+
+
+@pytest.mark.parametrize("top", [30, 2**20])
+def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
+    # top = 2**20 leaves too few bits for the index: the other (stable argsort) path.
+    rng = np.random.default_rng(5)
+    observer = np.sort(rng.integers(0, top, 5000))
+    keys = rng.random(5000)
+    np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
+    # Equal keys of one observer (a tie the integers cannot separate) fall back to lexsort.
+    keys[10:14] = keys[10]
+    observer[10:14] = observer[10]
+    np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
+    assert _shuffle_within(observer[:0], keys[:0]).size == 0
+
+
+@pytest.mark.parametrize("counts", [[3, 0, 2, 1, 4], [0, 0, 2, 0, 0, 0, 1, 0], [0, 0], []])
+def test_split_rows_is_np_split_dense_or_sparse(counts: list[int]) -> None:
+    counts = np.array(counts, dtype=int)
+    array = np.arange(2 * counts.sum(), dtype=float).reshape(-1, 2)
+    mine = split_rows(array, counts)
+    theirs = np.split(array, np.cumsum(counts)[:-1]) if counts.size else []
+    assert len(mine) == len(theirs) == counts.size
+    for a, b in zip(mine, theirs):
+        assert a.shape == b.shape
+        np.testing.assert_array_equal(a, b)
+
+
+def test_border_readings_are_sense_border_as_two_lists() -> None:
+    room = FreeSpace(orient(box(-10, 0, 10, 10), 1.0))
+    poses = np.array([[1.0, 0.8, np.pi / 2], [0.0, 5.0, 0.0], [-9.0, 9.5, 1.0]])
+    noise = NoiseModel(0.10, 0.02)
+    pairs = sense_border(poses, room, 2.5, noise, np.random.default_rng(6))
+    feet, tangents = border_readings(poses, room, 2.5, noise, np.random.default_rng(6))
+    assert [f.shape[0] for f in feet] == [1, 0, 1]  # one reading per ring: the nearest point
+    for (foot, tangent), mine_foot, mine_tangent in zip(pairs, feet, tangents):
+        np.testing.assert_array_equal(foot, mine_foot)
+        np.testing.assert_array_equal(tangent, mine_tangent)

@@ -48,6 +48,7 @@ class FreeSpace:
         shapely.prepare(self.polygon)
         shapely.prepare(self.boundary)
         self._bands: dict[float, Polygon] = {}
+        self._clear: dict[float, Polygon] = {}
 
     def near_border(self, xy: np.ndarray, within: float) -> np.ndarray:
         """(n,) a cheap superset of the points closer than ``within`` metres to the border.
@@ -79,8 +80,20 @@ class FreeSpace:
             shapely.prepare(band)
         if len(self._bands) > 8:
             self._bands.clear()
+            self._clear.clear()
         self._bands[within] = band
         return band
+
+    def _clear_of(self, radius: float) -> Polygon | None:
+        """Free space outside the band of ``radius``: where every disc of ``radius`` fits."""
+        radius = float(radius)
+        if radius not in self._clear:
+            band = self._band(radius)
+            clear = None if band is None else self.polygon.difference(band)
+            if clear is not None:
+                shapely.prepare(clear)
+            self._clear[radius] = clear
+        return self._clear[radius]
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
         """(n,) whether each point is in free space (not on or beyond the border)."""
@@ -95,10 +108,13 @@ class FreeSpace:
     def discs_fit(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """(n,) whether a disc of ``radius`` metres at each point lies inside free space."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        fit = self.contains(xy)
-        # Only a point near the border can be too near it: the exact distance for those.
-        near = np.flatnonzero(fit & self.near_border(xy, radius))
-        fit[near] = self.distance_to_border(xy[near]) >= radius
+        # Most points are clear of the border: one point-in-polygon test settles them; the
+        # others get the exact test.
+        clear = self._clear_of(radius)
+        fit = (np.zeros(xy.shape[0], dtype=bool) if clear is None
+               else shapely.contains_xy(clear, xy[:, 0], xy[:, 1]))
+        rest = np.flatnonzero(~fit)
+        fit[rest] = self.contains(xy[rest]) & (self.distance_to_border(xy[rest]) >= radius)
         return fit
 
     def nearest_border(self, xy: np.ndarray, within: float) -> BorderPoints:

@@ -64,11 +64,14 @@ def _noisy_xy(body_x: np.ndarray, body_y: np.ndarray, noise: NoiseModel,
     sin = np.sin(turn, out=turn)
     x = np.multiply(body_x, scale, out=body_x)
     y = np.multiply(body_y, scale, out=body_y)
+    # In contiguous buffers, interleaved once at the end (strided writes cost twice as much).
+    rotated_x = cos * x
+    rotated_x -= np.multiply(sin, y, out=scale)  # cos x - sin y
+    rotated_y = np.multiply(sin, x, out=scale)
+    rotated_y += np.multiply(cos, y, out=sin)  # sin x + cos y
     noisy = np.empty((body_x.shape[0], 2))
-    first, second = np.multiply(cos, x, out=draws[:, 0]), np.multiply(sin, y, out=scale)
-    np.subtract(first, second, out=noisy[:, 0])  # cos x - sin y
-    first, second = np.multiply(sin, x, out=draws[:, 0]), np.multiply(cos, y, out=scale)
-    np.add(first, second, out=noisy[:, 1])  # sin x + cos y
+    noisy[:, 0] = rotated_x
+    noisy[:, 1] = rotated_y
     return noisy
 
 
@@ -95,8 +98,8 @@ def split_rows(array: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
 
 
 def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
-                 rng: np.random.Generator, static_xy: np.ndarray | None = None
-                 ) -> list[np.ndarray]:
+                 rng: np.random.Generator, static_xy: np.ndarray | None = None,
+                 tree: cKDTree | None = None) -> list[np.ndarray]:
     """Detections of every robot, each (k_i, 2) in its own body frame, shuffled.
 
     Args:
@@ -105,6 +108,8 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
         noise: sensor noise.
         rng: the world's generator.
         static_xy: (m, 2) other detectable bodies (dead robots kept as obstacles), world frame.
+        tree: a k-d tree to reuse, used only if its points are exactly the robots' positions
+            followed by ``static_xy`` (the world's contact check built one over them).
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
@@ -112,7 +117,7 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     if count == 0:
         return []
     bodies = np.vstack((poses[:, :2], static_xy))
-    observer, target = pairs_within(poses[:, :2], bodies, radius)
+    observer, target = pairs_within(poses[:, :2], bodies, radius, tree)
     # Everything at once (the per-robot loop cost ~20 ms a step at 100 robots): each pair in
     # the observer's body frame, noise for the pairs in range, then a shuffle within each
     # observer's readings (random keys, sorted per observer) so order leaks no identity.
@@ -137,15 +142,16 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     return split_rows(noisy, np.diff(ends, prepend=0))
 
 
-def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float,
+                 tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Every (observer, target) pair closer than ``radius`` metres, observer != target.
 
     ``observers`` (n, 2) are the first n rows of ``bodies`` (m, 2). Pairs come sorted by
     observer, then target (the order of ``np.nonzero`` over the all-pairs matrix), and "closer"
     is decided on ``hypot`` of the world-frame gap, exactly as the all-pairs version did, so
     the noise draws that follow are the same. A k-d tree finds the candidates: O(n log n)
-    instead of the n x m distance matrix (800 MB at 10 000 robots).
+    instead of the n x m distance matrix (800 MB at 10 000 robots). ``tree``, if given, is
+    used only if its points are exactly ``bodies``.
     """
     count = observers.shape[0]
     total = bodies.shape[0]
@@ -157,7 +163,8 @@ def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
     bodies = np.asarray(bodies, dtype=float)
     # The tree's own distance may differ from hypot in the last bit: ask a hair further, then
     # decide as hypot does. An unbalanced tree builds in half the time and finds the same pairs.
-    tree = cKDTree(bodies, balanced_tree=False, compact_nodes=False)
+    if tree is None or tree.n != total or not np.array_equal(tree.data, bodies):
+        tree = cKDTree(bodies, balanced_tree=False, compact_nodes=False)
     found = tree.query_pairs(radius * (1.0 + 1e-9), output_type="ndarray")
     first, second = found[:, 0], found[:, 1]  # first < second
     # Decided once per unordered pair: the gap one way is exactly minus the gap the other way
@@ -170,12 +177,16 @@ def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float
     # observer << bits | target: sorting the keys (no argsort, nothing to gather) gives the
     # order of np.lexsort((target, observer)) at a fraction of its cost, and 32-bit keys
     # (up to 65 536 bodies) sort twice as fast as 64-bit ones.
-    forward = first < count
-    backward = second < count
     bits, kind = (16, np.uint32) if total <= 2**16 else (32, np.int64)
     first, second = first.astype(kind), second.astype(kind)
-    keys = np.concatenate(((first[forward] << kind(bits)) | second[forward],
-                           (second[backward] << kind(bits)) | first[backward]))
+    if total > count:
+        forward, backward = first < count, second < count
+        first, second, first_back, second_back = (first[forward], second[forward],
+                                                  first[backward], second[backward])
+    else:
+        first_back, second_back = first, second
+    keys = np.concatenate(((first << kind(bits)) | second,
+                           (second_back << kind(bits)) | first_back))
     keys.sort()
     return ((keys >> kind(bits)).astype(np.intp),
             (keys & kind((1 << bits) - 1)).astype(np.intp))

@@ -61,6 +61,7 @@ class World:
         self._poses = poses.copy()
         self._commands = np.zeros((poses.shape[0], 2))
         self._static: dict[str, np.ndarray] = {}
+        self._tree = None  # the last contact check's k-d tree, for the next sense to reuse
         self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
@@ -122,7 +123,8 @@ class World:
         """Every live robot's readings for the current step (draws from the world's generator)."""
         poses = self._poses
         radius = self.scenario.sensing.radius
-        detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy())
+        detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy(),
+                                  self._tree)
         feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
         return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
@@ -133,6 +135,7 @@ class World:
         outcome = step_bodies(self._poses, commands, self.scenario.dt, self.free_space,
                               body.radius, self.static_xy())
         self._poses = outcome.poses
+        self._tree = outcome.tree
         self.contacts += len(outcome.contact_pairs)
         self.wall_blocks += int(outcome.wall_blocked.sum())
         everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
