@@ -47,8 +47,8 @@ class FreeSpace:
         self._lengths = np.array([ring.length for ring in self.rings])
         shapely.prepare(self.polygon)
         shapely.prepare(self.boundary)
-        self._bands: dict[float, Polygon] = {}
-        self._clear: dict[float, Polygon] = {}
+        self._bands: dict[float, shapely.Geometry | None] = {}
+        self._clear: dict[float, shapely.Geometry | None] = {}
 
     def near_border(self, xy: np.ndarray, within: float) -> np.ndarray:
         """(n,) a cheap superset of the points closer than ``within`` metres to the border.
@@ -64,7 +64,7 @@ class FreeSpace:
             return np.ones(xy.shape[0], dtype=bool)
         return shapely.contains_xy(band, xy[:, 0], xy[:, 1])
 
-    def _band(self, within: float) -> Polygon | None:
+    def _band(self, within: float) -> shapely.Geometry | None:
         """The border grown by a little more than ``within`` (None: everything is near)."""
         within = float(within)
         if within in self._bands:
@@ -84,7 +84,7 @@ class FreeSpace:
         self._bands[within] = band
         return band
 
-    def _clear_of(self, radius: float) -> Polygon | None:
+    def _clear_of(self, radius: float) -> shapely.Geometry | None:
         """Free space outside the band of ``radius``: where every disc of ``radius`` fits."""
         radius = float(radius)
         if radius not in self._clear:

@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from swarm_msgs_py.convert import seconds_to_ns
@@ -61,7 +62,8 @@ class World:
         self._poses = poses.copy()
         self._commands = np.zeros((poses.shape[0], 2))
         self._static: dict[str, np.ndarray] = {}
-        self._tree = None  # the last contact check's k-d tree, for the next sense to reuse
+        # The last contact check's k-d tree, over the poses and static bodies sense will see.
+        self._tree: cKDTree | None = None
         self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
