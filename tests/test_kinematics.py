@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon, box
@@ -9,6 +11,9 @@ from shapely.geometry.polygon import orient
 
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, integrate, step_bodies
+from swarm_world.core.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "ros2_ws" / "scenarios"
 
 ROOM = FreeSpace(orient(Polygon(box(-5, 0, 5, 5).exterior.coords,
                                 [Point(2, 2).buffer(0.5).exterior.coords]), 1.0))
@@ -75,3 +80,19 @@ def test_discs_fit_is_the_exact_test_including_discs_touching_a_wall(radius: flo
     assert exact[-3] and not exact[-1]  # exactly touching the wall fits; on it does not
     near = ROOM.near_border(xy, radius)
     assert near[ROOM.distance_to_border(xy) < radius].all()  # a superset
+
+
+@pytest.mark.parametrize("name", ["flat", "obstacle", "curved"])
+def test_the_border_band_is_a_superset_on_the_shipped_scenarios(name: str) -> None:
+    # The band is a GEOS buffer (chords for arcs, a simplified input): on the scenarios' walls,
+    # arcs and obstacles, every point within the distance is in it, and discs_fit is exact.
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    space = FreeSpace(scenario.free_space)
+    x0, y0, x1, y1 = scenario.free_space.bounds
+    rng = np.random.default_rng(10)
+    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (20_000, 2))
+    distance = space.distance_to_border(xy)
+    for within in (0.1, 2.5):
+        assert space.near_border(xy, within)[distance < within].all()
+        exact = space.contains(xy) & (distance >= within)
+        np.testing.assert_array_equal(space.discs_fit(xy, within), exact)
