@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from shapely.geometry import Point, Polygon, box
@@ -9,6 +11,9 @@ from shapely.geometry.polygon import orient
 
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, integrate, step_bodies
+from swarm_world.core.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "ros2_ws" / "scenarios"
 
 ROOM = FreeSpace(orient(Polygon(box(-5, 0, 5, 5).exterior.coords,
                                 [Point(2, 2).buffer(0.5).exterior.coords]), 1.0))
@@ -62,3 +67,32 @@ def test_contacts_are_refused_and_counted() -> None:
 def test_clamp_commands_follows_a_nan_row_as_zero_and_clamps_infinities():
     clamped = clamp_commands(np.array([[np.nan, 1.0], [np.inf, -np.inf], [0.1, 0.2]]), 0.5, 2.0)
     np.testing.assert_array_equal(clamped, [[0.0, 0.0], [0.5, -2.0], [0.1, 0.2]])
+
+
+@pytest.mark.parametrize("radius", [0.125, 0.375, 2.5])  # exact in binary: "touching" is exact
+def test_discs_fit_is_the_exact_test_including_discs_touching_a_wall(radius: float) -> None:
+    # The band round the border only spares the exact distance where it is not needed.
+    rng = np.random.default_rng(8)
+    xy = np.vstack((rng.uniform(-5.5, 5.5, (3000, 2)) * [1.0, 0.5] + [0.0, 2.5],
+                    [[0.0, radius], [-5.0 + radius, 2.5], [2.0, 2.5 + radius], [0.0, 5.0]]))
+    exact = ROOM.contains(xy) & (ROOM.distance_to_border(xy) >= radius)
+    np.testing.assert_array_equal(ROOM.discs_fit(xy, radius), exact)
+    assert exact[-3] and not exact[-1]  # exactly touching the wall fits; on it does not
+    near = ROOM.near_border(xy, radius)
+    assert near[ROOM.distance_to_border(xy) < radius].all()  # a superset
+
+
+@pytest.mark.parametrize("name", ["flat", "obstacle", "curved"])
+def test_the_border_band_is_a_superset_on_the_shipped_scenarios(name: str) -> None:
+    # The band is a GEOS buffer (chords for arcs, a simplified input): on the scenarios' walls,
+    # arcs and obstacles, every point within the distance is in it, and discs_fit is exact.
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    space = FreeSpace(scenario.free_space)
+    x0, y0, x1, y1 = scenario.free_space.bounds
+    rng = np.random.default_rng(10)
+    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (20_000, 2))
+    distance = space.distance_to_border(xy)
+    for within in (0.1, 2.5):
+        assert space.near_border(xy, within)[distance < within].all()
+        exact = space.contains(xy) & (distance >= within)
+        np.testing.assert_array_equal(space.discs_fit(xy, within), exact)

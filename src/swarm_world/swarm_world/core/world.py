@@ -7,10 +7,12 @@ sim time, ``step * dt``.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from swarm_msgs_py.convert import seconds_to_ns
@@ -21,7 +23,7 @@ from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, step_bodies
 from swarm_world.core.placement import spread
 from swarm_world.core.scenario import Scenario
-from swarm_world.core.sensing import NoiseModel, sense_border, sense_robots
+from swarm_world.core.sensing import NoiseModel, border_readings, sense_robots
 
 
 class Reading(NamedTuple):
@@ -33,6 +35,11 @@ class Reading(NamedTuple):
     detections: np.ndarray  # (k, 2) other robots, shuffled
     border_feet: np.ndarray  # (m, 2) nearest point of each ring within SB
     border_tangents: np.ndarray  # (m,) border direction there, free space on the left
+
+
+# Reading from a (detections, feet, tangents) tuple, called from C: a third of the cost of
+# Reading(*fields) when 10 000 are made a step.
+_reading = partial(tuple.__new__, Reading)
 
 
 class World:
@@ -55,6 +62,8 @@ class World:
         self._poses = poses.copy()
         self._commands = np.zeros((poses.shape[0], 2))
         self._static: dict[str, np.ndarray] = {}
+        # The last contact check's k-d tree, over the poses and static bodies sense will see.
+        self._tree: cKDTree | None = None
         self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
@@ -116,10 +125,10 @@ class World:
         """Every live robot's readings for the current step (draws from the world's generator)."""
         poses = self._poses
         radius = self.scenario.sensing.radius
-        detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy())
-        borders = sense_border(poses, self.free_space, radius, self.noise, self.rng)
-        return {name: Reading(seen, *border)
-                for name, seen, border in zip(self._names, detections, borders)}
+        detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy(),
+                                  self._tree)
+        feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
+        return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
     def advance(self) -> None:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
@@ -128,10 +137,13 @@ class World:
         outcome = step_bodies(self._poses, commands, self.scenario.dt, self.free_space,
                               body.radius, self.static_xy())
         self._poses = outcome.poses
+        self._tree = outcome.tree
         self.contacts += len(outcome.contact_pairs)
         self.wall_blocks += int(outcome.wall_blocked.sum())
         everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
-        self.min_distance = min(self.min_distance, metrics.min_pairwise_distance(everyone))
+        # The tree of the contact check is over exactly these points.
+        self.min_distance = metrics.min_pairwise_distance_below(everyone, self.min_distance,
+                                                                outcome.tree)
         self.step += 1
 
     def remove(self, name: str, keep_body: bool = False) -> np.ndarray:
