@@ -215,6 +215,45 @@ def test_a_vacancy_above_the_robot_does_not_draw_it_up() -> None:
     assert decision.mode == "rest"
 
 
+def test_a_hole_of_three_sites_below_draws_a_robot_of_its_rim_down() -> None:
+    # Robot in the third row; the two second-row sites below it and the first-row one under
+    # them are empty: every site of the hole has two empty neighbours, and its rim still
+    # moves it up to the free surface one step at a time.
+    height = SQRT3
+    points = wall_lattice(height + SQRT3 / 2)
+    hole = np.array([[-0.5, -SQRT3 / 2], [0.5, -SQRT3 / 2], [0.0, -SQRT3]])
+    for site in hole:
+        points = points[np.hypot(*(points - site).T) > 1e-6]
+    view = perception(points, feet=[(0.0, -height - SQRT3 / 2)], tangents=[0.0])
+    assert law(migrate_probability=1.0, claim_probability=0.0).decide(view).mode == "migrate"
+    # Single vacancies only (the old rule): the same robot stays.
+    stays = law(migrate_probability=1.0, claim_probability=0.0, migrate_cluster=1)
+    assert stays.decide(view).mode != "migrate"
+
+
+def test_deep_inside_a_vacancy_is_stepped_into_either_way() -> None:
+    # No border and no free surface in view: nothing says which way the free surface is, so
+    # the vacancy random-walks (any robot next to it may step in) until one comes into view.
+    for direction in range(6):
+        angle = direction * math.pi / 3
+        vacancy = np.array([math.cos(angle), math.sin(angle)])
+        points = sites_around(np.zeros(2))
+        points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+        decision = law(migrate_probability=1.0, claim_probability=0.0).decide(perception(points))
+        assert decision.mode == "migrate"
+        np.testing.assert_allclose(decision.target, vacancy, atol=0.02)
+
+
+def test_a_vacancy_toward_the_free_surface_is_not_stepped_into() -> None:
+    # Deep in a patch whose free surface is in view beyond the vacancy: stepping in would move
+    # the vacancy away from the surface.
+    vacancy = np.array([1.0, 0.0])
+    points = sites_around(np.zeros(2))
+    points = points[(np.hypot(*(points - vacancy).T) > 1e-6) & (points[:, 0] < 1.6)]
+    decision = law(migrate_probability=1.0, claim_probability=0.0).decide(perception(points))
+    assert decision.mode != "migrate"
+
+
 def test_rest_and_move_thresholds_give_hysteresis() -> None:
     robot = law()
     ring = sites_around(np.zeros(2))

@@ -88,6 +88,7 @@ class LatticeParams:
         reach: sites within this distance of the robot are candidates for a voluntary move.
         claim_probability: chance per step to start a surface-tension move, once worth it.
         migrate_probability: chance per step to step into an enclosed vacancy on the border side.
+        migrate_cluster: largest enclosed hole, in sites, whose sites are stepped into.
         claim_steps: a committed move not completed in this many steps is given up.
         reached: a committed site nearer than this is reached.
         rest_sigmas: a resting robot starts moving when its target is further than this many
@@ -113,6 +114,7 @@ class LatticeParams:
     reach: float = 2.1
     claim_probability: float = 0.25
     migrate_probability: float = 0.05
+    migrate_cluster: int = 3
     claim_steps: int = 200
     reached: float = 0.15
     rest_sigmas: float = 4.0
@@ -129,6 +131,8 @@ class LatticeParams:
             raise ValueError(f"sensing_radius must exceed 1 d_u, got {self.sensing_radius}")
         if not 0 < self.bond_tolerance < 0.5:
             raise ValueError(f"bond_tolerance must be in (0, 0.5), got {self.bond_tolerance}")
+        if self.migrate_cluster < 1:
+            raise ValueError(f"migrate_cluster must be >= 1, got {self.migrate_cluster}")
         if self.move_gain < 1:
             raise ValueError(f"move_gain must be >= 1, got {self.move_gain}")
         for name in ("claim_probability", "migrate_probability"):
@@ -545,33 +549,61 @@ class LatticeLaw:
                    borders: list[BorderLine]) -> int:
         """Grid row of an adjacent vacancy worth stepping into, or -1.
 
-        An adjacent empty site whose other neighbours are all held (a vacancy, or one of a
-        pair) and which scores no less than the own site, so the step loses no triangle; and
+        An adjacent empty site whose other neighbours are all held but for at most
+        ``migrate_cluster - 1`` empty ones (a vacancy, or one of a hole of two or three sites),
+        and which, its hole filled, would score no less than the own site; and
         it must lie nearer the nearest border than the own site, or, with no border in view,
-        on the side where fewer empty sites are seen.
+        not on the side where more empty sites are seen (the hole's own sites not counted).
+        Deep inside, where neither a border nor the free surface is in view, that leaves the
+        hole a random walk, which brings it within sight of one or the other.
         """
         empty = sites.valid & ~sites.occupied & sites.visible
         held = np.append(sites.occupied | ~sites.valid, False)
-        best, best_rank = -1, 0.0
+        best, best_rank = -1, -math.inf
         for row in GRID_NEIGHBOURS[0]:
             if row < 0 or not available[row] or sites.occupied[row]:
                 continue
             ring = GRID_NEIGHBOURS[row]
-            holes = sum(1 for k in ring if k != 0 and not held[k])
-            if holes > 1 or sites.score[row] < sites.score[0]:
+            hole = [int(k) for k in ring if k != 0 and not held[k]]
+            # The hole's other sites count as to be filled: a robot on the rim of a hole of
+            # two or three sites steps in too, though it gives up a triangle for a while, so
+            # the whole hole travels, not single vacancies only.
+            if (len(hole) > self.params.migrate_cluster - 1
+                    or sites.score[row] + len(hole) < sites.score[0]
+                    or not self._enclosed(sites, held, [row, *hole])):
                 continue
             if borders:
                 line = min(borders, key=lambda b: b.distance)
                 drop = float(line.height(sites.positions[0])[0]
                              - line.height(sites.positions[row])[0])
                 rank = drop / self.params.spacing - 0.25
+                if rank <= 0.0:
+                    continue
             else:
+                others = empty.copy()
+                others[[row] + [k for k in hole if k >= 0]] = False
                 direction = sites.positions[row] - sites.positions[0]
                 side = (sites.positions - sites.positions[0]) @ direction
-                rank = float(np.sum(empty & (side < 0)) - np.sum(empty & (side > 0)))
+                rank = float(np.sum(others & (side < 0)) - np.sum(others & (side > 0)))
+                if rank < 0.0:
+                    continue
             if rank > best_rank:
                 best, best_rank = int(row), rank
         return best
+
+    @staticmethod
+    def _enclosed(sites: Survey, held: np.ndarray, hole: list[int]) -> bool:
+        """Whether the empty grid rows ``hole`` are all in view and held all round (by robots
+        or the border): an enclosed hole, not a notch of the free surface. One open site round
+        each is forgiven: in a strained patch a robot's fit can put a held site a little off
+        its robot."""
+        inside = set(hole) | {0}
+        for k in hole:
+            if k < 0 or not sites.visible[k]:
+                return False
+            if sum(1 for m in GRID_NEIGHBOURS[k] if m not in inside and not held[m]) > 1:
+                return False
+        return True
 
     def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
         self._claim = sites.positions[row].copy()
