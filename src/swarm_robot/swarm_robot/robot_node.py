@@ -107,10 +107,16 @@ class RobotNode(Node):
         self.create_subscription(PoseArray, names.DETECTIONS, self.on_detections,
                                  qos.LOCKSTEP_QOS, raw=True,
                                  event_callbacks=qos.quiet_subscription_events())
+        self._watchdog_timer = None
         if self.watchdog_timeout > 0:
-            # Wall time, not sim time: when the world is gone, sim time stops too.
-            self.create_timer(min(0.1, self.watchdog_timeout / 4), self._watchdog,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            # Wall time, not sim time: when the world is gone, sim time stops too. A one-shot
+            # deadline rather than a poll: every good reading re-arms it (``reset``), so while
+            # readings flow it never fires and costs the executor no wake-up (a 10 Hz poll was
+            # ~4 wake-ups per step at 2.3 steps/s); it fires once, watchdog_timeout after the
+            # last reading. Not started before the first reading (nothing to guard yet).
+            self._watchdog_timer = self.create_timer(
+                self.watchdog_timeout, self._watchdog,
+                clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
         self.get_logger().info(f"{self.robot} up: law {self.params.law}, "
                                f"{'filtered' if self.params.filtered else 'raw'} readings")
 
@@ -135,17 +141,25 @@ class RobotNode(Node):
     def _watchdog(self) -> None:
         """Stop once readings stop: the world died, or this robot's link to it is cut."""
         if self._last_reading_wall is None or self._stopped_by_watchdog:
+            self._watchdog_timer.cancel()
             return
         silent = time.monotonic() - self._last_reading_wall
-        if silent >= self.watchdog_timeout:
-            self._stopped_by_watchdog = True
-            self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
-            self.get_logger().warning(
-                f"no readings from the world for {silent:.1f} s (world gone or link cut): "
-                f"stopping")
+        if silent < self.watchdog_timeout:
+            return  # not re-armed since (cannot happen: every reading resets the deadline)
+        self._stopped_by_watchdog = True
+        # Said once: no periodic wake-ups while the world is gone; the next reading re-arms.
+        self._watchdog_timer.cancel()
+        self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
+        self.get_logger().warning(
+            f"no readings from the world for {silent:.1f} s (world gone or link cut): "
+            f"stopping")
 
     def _heard_world(self) -> None:
         self._last_reading_wall = time.monotonic()
+        if self._watchdog_timer is not None:
+            # Re-arm the deadline (and restart a cancelled timer): measured on Jazzy's rclpy,
+            # a reset from a callback adds no executor wake-up.
+            self._watchdog_timer.reset()
         if self._stopped_by_watchdog:
             self._stopped_by_watchdog = False
             self.get_logger().info("readings again: resuming")
