@@ -1,4 +1,4 @@
-"""Every robot process subscribes to nothing but its own topics and /clock (graph introspection
+"""Every robot process subscribes to nothing but its own topics, not even /clock (graph introspection
 from a super-client, as a user's `ros2 node info` would see it)."""
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ rclpy.try_shutdown()
 """
 
 
-def test_robots_subscribe_only_to_their_own_topics_and_clock(tmp_path, domain_id) -> None:
+def test_robots_subscribe_only_to_their_own_topics(tmp_path, domain_id) -> None:
     config = dds.write_profiles(tmp_path / "dds", domain_id)
     env = {**dds.environment(config, "client"), "ROS_LOG_DIR": str(tmp_path / "ros")}
     procs = ProcessSet(tmp_path)
@@ -64,8 +64,9 @@ def test_robots_subscribe_only_to_their_own_topics_and_clock(tmp_path, domain_id
     graph = json.loads(probe.stdout.strip().splitlines()[-1])
     assert sorted(graph) == [f"/{r}" for r in robots]
     for name in robots:
+        # No /clock: the robot does not run on sim time (docs/interfaces.md, "Time").
         assert graph[f"/{name}"]["subscriptions"] == sorted(
-            ["/clock", f"/{name}/border", f"/{name}/detections"])
+            [f"/{name}/border", f"/{name}/detections"])
         publishers = set(graph[f"/{name}"]["publishers"])
         assert {f"/{name}/cmd_vel", f"/{name}/neighbours"} <= publishers
         assert all(t.startswith(f"/{name}/") or t in ("/rosout", "/parameter_events")

@@ -18,7 +18,6 @@ import sys
 
 from geometry_msgs.msg import PoseArray, Twist
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from swarm_msgs_py import convert, names, qos, spin
 
@@ -31,8 +30,9 @@ class EchoNode(Node):
     def __init__(self, namespace: str | None = None, seed: int | None = None,
                  start_parameter_services: bool = True) -> None:
         del seed  # nothing random here; the argument keeps the robot node's signature
+        # Like the robot node, no use_sim_time (no /clock subscription): the floor measures
+        # what the lockstep contract costs, and the contract needs no clock.
         super().__init__(names.ROBOT_NODE, namespace=namespace,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)],
                          start_parameter_services=start_parameter_services)
         self.robot = names.robot_from_namespace(self.get_namespace())
         self.frame = names.base_link_frame(self.robot)

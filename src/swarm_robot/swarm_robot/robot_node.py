@@ -1,7 +1,7 @@
 """One robot: a thin ROS adapter around :class:`swarm_robot.core.robot.RobotCore`.
 
-It subscribes to nothing but its own ``detections`` and ``border`` (and ``/clock``, as every
-node on sim time), runs the core when both readings of a step are in, and publishes
+It subscribes to nothing but its own ``detections`` and ``border``, runs the core when both
+readings of a step are in, and publishes
 ``cmd_vel`` (geometry_msgs/Twist) then ``neighbours`` (the two neighbours it chose, body frame,
 stamped with the step: the world's lockstep waits for it).
 
@@ -73,7 +73,11 @@ class RobotNode(Node):
                  start_parameter_services: bool = True) -> None:
         """``namespace`` and ``seed`` for several robots in one process (``swarm_robot.packed``);
         alone in its process a robot takes both from its command line."""
-        overrides = [Parameter("use_sim_time", value=True)]
+        # No use_sim_time: nothing here reads the node's clock. The step's time is the readings'
+        # stamp (the world's sim time), the watchdog and the warning rate limit run on wall
+        # time, and log stamps are wall time either way (rcutils). Sim time would only add a
+        # /clock subscription, one executor wake-up per step (docs/interfaces.md, "Time").
+        overrides = []
         if seed is not None:
             overrides.append(Parameter("seed", value=seed))
         super().__init__(names.ROBOT_NODE, namespace=namespace, parameter_overrides=overrides,
