@@ -1,5 +1,5 @@
-"""Every robot process subscribes to nothing but its own topics, not even /clock (graph introspection
-from a super-client, as a user's `ros2 node info` would see it)."""
+"""Every robot process subscribes to nothing but its own topics, not even /clock (graph
+introspection from a super-client, as a user's `ros2 node info` would see it)."""
 
 from __future__ import annotations
 
