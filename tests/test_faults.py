@@ -31,6 +31,15 @@ def test_interior_robots_are_deep_and_apart() -> None:
     assert interior_robots(xy, names, 3, 1.0, ROOM, np.random.default_rng(0)) == chosen
 
 
+def test_a_small_swarm_still_loses_as_many_robots_as_asked() -> None:
+    # 3 x 4 robots: no two robots are both deep and more than 2 d_u apart, yet 3 are asked.
+    xy = _patch(3, 4)
+    names = [f"robot_{i}" for i in range(len(xy))]
+    chosen = interior_robots(xy, names, 3, 1.0, ROOM, np.random.default_rng(0))
+    assert len(chosen) == 3 and len(set(chosen)) == 3
+    assert len(interior_robots(xy, names, 20, 1.0, ROOM, np.random.default_rng(0))) == len(xy)
+
+
 def test_new_robots_share() -> None:
     xy = np.vstack((_patch(3, 4), [[10.0, 10.0]]))
     names = [f"robot_{i}" for i in range(len(xy))]

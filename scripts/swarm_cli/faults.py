@@ -21,7 +21,9 @@ def interior_robots(xy: np.ndarray, names: list[str], count: int, spacing: float
     Their removal opens ``count`` separate holes (as in the paper's Fig. 10): candidates have a
     full ring of six neighbours, are at least two rows from the swarm's hull and from the
     border, and are more than two d_u from one another. Among equally deep ones the choice is
-    random (seeded). Fewer than ``count`` come back when the swarm has too few robots.
+    random (seeded). When too few are that far apart (a small swarm), the deepest of the rest
+    make up the count, so that ``--fail N`` kills N; fewer than ``count`` come back only when
+    the swarm has too few robots.
     """
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     if count <= 0 or xy.shape[0] == 0:
@@ -37,6 +39,11 @@ def interior_robots(xy: np.ndarray, names: list[str], count: int, spacing: float
         if chosen and np.min(np.hypot(*(xy[chosen] - xy[index]).T)) <= 2.0 * spacing:
             continue
         chosen.append(int(index))
+    for index in order:
+        if len(chosen) == count:
+            break
+        if int(index) not in chosen:
+            chosen.append(int(index))
     return [names[i] for i in chosen]
 
 
