@@ -1,8 +1,10 @@
-"""The lockstep barrier."""
+"""The lockstep barrier and the step timing."""
 
 from __future__ import annotations
 
-from swarm_world.core.lockstep import StepBarrier
+import pytest
+
+from swarm_world.core.lockstep import StepBarrier, StepTiming
 
 
 def test_waits_for_command_and_report_of_every_robot() -> None:
@@ -69,3 +71,20 @@ def test_awaits_and_reported_follow_the_open_step():
     assert barrier.answered("robot_0")
     barrier.forget("robot_0")
     assert not barrier.awaits("robot_0")
+
+
+def test_step_timing_leaves_out_the_warm_up_and_times_integration_to_integration() -> None:
+    timing = StepTiming()
+    assert timing.summary() == {}
+    began = 0.0
+    # Five warm-up steps of 1 s, then steps of 0.1 s, each with 0.02 s of the world's own work.
+    for gap in [1.0] * (StepTiming.WARM_UP + 1) + [0.1] * 10:
+        began += gap
+        timing.step(began, began + 0.02)
+    summary = timing.summary()
+    assert summary["steps_timed"] == 10
+    assert summary["step_wall_median_ms"] == pytest.approx(100.0)
+    assert summary["step_wall_max_ms"] == pytest.approx(100.0)
+    assert summary["world_step_median_ms"] == pytest.approx(20.0)
+    assert summary["timed_to_monotonic"] == pytest.approx(began)
+    assert summary["timed_from_monotonic"] == pytest.approx(began - 10 * 0.1, abs=1e-3)

@@ -39,7 +39,7 @@ from swarm_msgs_py import convert, messages, names, polling, qos
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
-from swarm_world.core.lockstep import StepBarrier
+from swarm_world.core.lockstep import StepBarrier, StepTiming
 from swarm_world.core.scenario import ScenarioError, lattice_capacity, load_scenario
 from swarm_world.core.world import World
 from swarm_world.recorder import BagRecorder
@@ -128,44 +128,6 @@ def _qos_description(profile) -> QoSDescription:
         durability="transient_local" if profile.durability.name == "TRANSIENT_LOCAL"
         else "volatile",
         depth=profile.depth)
-
-
-class StepTiming:
-    """Wall time of every step (from one integration to the next: the world's own work plus
-    the wait for the robots) and of the world's own part of it (integrate, sense, encode,
-    publish, record), for benchmarks (``scripts/swarm bench``); the first steps are left out
-    (the first waits for every robot's first answer)."""
-
-    WARM_UP = 5
-
-    def __init__(self) -> None:
-        self.walls: list[float] = []
-        self.own: list[float] = []
-        self._last: float | None = None
-        self._first_timed = 0.0
-
-    def step(self, began: float, ended: float) -> None:
-        if self._last is not None:
-            self.walls.append(began - self._last)
-            if len(self.walls) == self.WARM_UP + 1:
-                self._first_timed = self._last
-        self._last = began
-        self.own.append(ended - began)
-
-    def summary(self) -> dict[str, float]:
-        walls = np.asarray(self.walls[self.WARM_UP:])
-        own = np.asarray(self.own[self.WARM_UP:])
-        if walls.size < 2:
-            return {}
-        return {"steps_timed": int(walls.size),
-                "step_wall_median_ms": round(1e3 * float(np.median(walls)), 3),
-                "step_wall_p95_ms": round(1e3 * float(np.percentile(walls, 95)), 3),
-                "step_wall_max_ms": round(1e3 * float(walls.max()), 3),
-                "world_step_median_ms": round(1e3 * float(np.median(own)), 3),
-                # The machine's monotonic clock (the same in every process), s: a benchmark
-                # takes CPU figures of the processes over the stepping only.
-                "timed_from_monotonic": round(self._first_timed, 3),
-                "timed_to_monotonic": round(self._last, 3)}
 
 
 class _RobotLink:
@@ -523,10 +485,7 @@ class WorldNode(Node):
         when free-running, one not yet joined in lockstep); with none, it keeps its last."""
         command = self._take_newest(link, 0)
         if command is not None:
-            u, omega, data = command
-            self.world.set_command(link.name, u, omega)
-            self.barrier.command(link.name, self.now_wall())
-            self.record(link.topics[names.CMD_VEL], data)
+            self._follow(link, command)
 
     def _take_answer(self, link: _RobotLink) -> bool:
         """Take the command of a robot whose report answered the open step; True if it did.
@@ -545,11 +504,15 @@ class WorldNode(Node):
         if command is None:
             self._owed.add(link.name)
             return False
+        self._follow(link, command)  # a repeated answer is never taken
+        return True
+
+    def _follow(self, link: _RobotLink, command: tuple[float, float, bytes]) -> None:
+        """The robot follows a taken, screened command from now on; it is recorded."""
         u, omega, data = command
         self.world.set_command(link.name, u, omega)
         self.barrier.command(link.name, self.now_wall())
-        self.record(link.topics[names.CMD_VEL], data)  # a repeated answer is never taken
-        return True
+        self.record(link.topics[names.CMD_VEL], data)
 
     def take_owed(self) -> bool:
         """Take the commands that reports overtook, if they are there now; True if any was."""

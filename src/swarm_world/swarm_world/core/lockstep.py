@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 
 @dataclass
 class _Answer:
@@ -124,3 +126,41 @@ class StepBarrier:
     @property
     def suspects(self) -> list[str]:
         return sorted(self._suspects)
+
+
+class StepTiming:
+    """Wall time of every step (from one integration to the next: the world's own work plus
+    the wait for the robots) and of the world's own part of it (integrate, sense, encode,
+    publish, record), for benchmarks (``scripts/swarm bench``); the first steps are left out
+    (the first waits for every robot's first answer)."""
+
+    WARM_UP = 5
+
+    def __init__(self) -> None:
+        self.walls: list[float] = []
+        self.own: list[float] = []
+        self._last: float | None = None
+        self._first_timed = 0.0
+
+    def step(self, began: float, ended: float) -> None:
+        if self._last is not None:
+            self.walls.append(began - self._last)
+            if len(self.walls) == self.WARM_UP + 1:
+                self._first_timed = self._last
+        self._last = began
+        self.own.append(ended - began)
+
+    def summary(self) -> dict[str, float]:
+        walls = np.asarray(self.walls[self.WARM_UP:])
+        own = np.asarray(self.own[self.WARM_UP:])
+        if walls.size < 2:
+            return {}
+        return {"steps_timed": int(walls.size),
+                "step_wall_median_ms": round(1e3 * float(np.median(walls)), 3),
+                "step_wall_p95_ms": round(1e3 * float(np.percentile(walls, 95)), 3),
+                "step_wall_max_ms": round(1e3 * float(walls.max()), 3),
+                "world_step_median_ms": round(1e3 * float(np.median(own)), 3),
+                # The machine's monotonic clock (the same in every process), s: a benchmark
+                # takes CPU figures of the processes over the stepping only.
+                "timed_from_monotonic": round(self._first_timed, 3),
+                "timed_to_monotonic": round(self._last, 3)}
