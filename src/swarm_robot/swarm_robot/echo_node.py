@@ -60,6 +60,5 @@ def main(argv: list[str] | None = None) -> int:
     return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv)
 
 
-
 if __name__ == "__main__":
     sys.exit(main())

@@ -143,16 +143,14 @@ class RobotNode(Node):
         return reading
 
     def _watchdog(self) -> None:
-        """Stop once readings stop: the world died, or this robot's link to it is cut."""
-        if self._last_reading_wall is None or self._stopped_by_watchdog:
-            self._watchdog_timer.cancel()
-            return
-        silent = time.monotonic() - self._last_reading_wall
-        if silent < self.watchdog_timeout:
-            return  # not re-armed since (cannot happen: every reading resets the deadline)
+        """Stop once readings stop: the world died, or this robot's link to it is cut.
+
+        The timer fires only ``watchdog_timeout`` after the last good reading (every one
+        re-arms it, and it is not started before the first), so firing is the silence itself.
+        """
+        self._watchdog_timer.cancel()  # said once: the next reading re-arms it
         self._stopped_by_watchdog = True
-        # Said once: no periodic wake-ups while the world is gone; the next reading re-arms.
-        self._watchdog_timer.cancel()
+        silent = time.monotonic() - self._last_reading_wall
         self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
         self.get_logger().warning(
             f"no readings from the world for {silent:.1f} s (world gone or link cut): "
@@ -209,7 +207,6 @@ class RobotNode(Node):
 
 def main(argv: list[str] | None = None) -> int:
     return spin.run_nodes(lambda: [RobotNode()], "robot", argv)
-
 
 
 if __name__ == "__main__":

@@ -581,7 +581,7 @@ class LatticeLaw:
                     continue
             else:
                 others = empty.copy()
-                others[[row] + [k for k in hole if k >= 0]] = False
+                others[[row, *hole]] = False  # every site of an enclosed hole is on the grid
                 direction = sites.positions[row] - sites.positions[0]
                 side = (sites.positions - sites.positions[0]) @ direction
                 rank = float(np.sum(others & (side < 0)) - np.sum(others & (side > 0)))
