@@ -40,6 +40,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "scripts"))
 
+from swarm_cli import bench  # noqa: E402
 from swarm_msgs_py import dds  # noqa: E402
 
 ROGUE = r"""
@@ -116,15 +117,14 @@ rclpy.try_shutdown()
 """
 
 
-def _ticks(stat: str) -> float:
-    fields = stat.rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+def _seconds(stat: str) -> float:
+    return bench.stat_cpu_ticks(stat) / bench.CLOCK_TICKS
 
 
 def process_cpu(pid: int) -> float:
     """User + system CPU seconds of a process (all its threads); NaN once it is gone."""
     try:
-        return _ticks(Path(f"/proc/{pid}/stat").read_text())
+        return _seconds(Path(f"/proc/{pid}/stat").read_text())
     except OSError:
         return float("nan")
 
@@ -136,7 +136,7 @@ def thread_cpu(pid: int) -> dict[str, float]:
     for task in Path(f"/proc/{pid}/task").iterdir():
         try:
             comm = (task / "comm").read_text().strip()
-            seconds = _ticks((task / "stat").read_text())
+            seconds = _seconds((task / "stat").read_text())
         except OSError:
             continue
         kind = "python" if task.name == str(pid) else "dds" if comm.startswith("dds.") \
@@ -145,17 +145,11 @@ def thread_cpu(pid: int) -> dict[str, float]:
     return kinds
 
 
-def machine_busy() -> float:
-    """Busy CPU seconds of the whole machine so far (all cores, /proc/stat)."""
-    fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    idle = fields[3] + fields[4]
-    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
-
-
 def sample(world: int, robots: list[int], rogue: int) -> dict:
     return {"t": time.monotonic(), "world": process_cpu(world), "world_threads": thread_cpu(world),
             "robots": sum(process_cpu(p) for p in robots), "rogue": process_cpu(rogue),
-            "machine": machine_busy(), "loadavg": Path("/proc/loadavg").read_text().split()[0]}
+            "machine": bench.machine_busy()[0] / bench.CLOCK_TICKS,
+            "loadavg": Path("/proc/loadavg").read_text().split()[0]}
 
 
 def window_figures(begin: dict, end: dict, result: dict) -> dict:

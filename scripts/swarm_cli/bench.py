@@ -46,11 +46,16 @@ END = "<!-- bench:end -->"
 # ----------------------------------------------------------------------------------- sampling
 
 
+def stat_cpu_ticks(stat: str) -> int:
+    """utime + stime, clock ticks, from the text of a ``/proc/<pid>[/task/<tid>]/stat``."""
+    fields = stat.rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])
+
+
 def _cpu_ticks(pid: int) -> int | None:
     """utime + stime of a process, clock ticks."""
     try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return int(fields[11]) + int(fields[12])
+        return stat_cpu_ticks(Path(f"/proc/{pid}/stat").read_text())
     except (OSError, IndexError, ValueError):
         return None
 
@@ -68,7 +73,7 @@ def _memory_kib(pid: int) -> tuple[int, int] | None:
     return rss, pss
 
 
-def _machine_busy() -> tuple[int, int]:
+def machine_busy() -> tuple[int, int]:
     """(busy, total) clock ticks of all cores since boot, from /proc/stat."""
     values = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
     idle = values[3] + values[4]  # idle + iowait
@@ -111,7 +116,7 @@ class Sampler(threading.Thread):
         while not self.stop_event.wait(self.period if count else 0.2):
             pids = self._pids()
             cpu = {n: t for n, p in pids.items() if (t := _cpu_ticks(p)) is not None}
-            sample = Sample(time.monotonic(), cpu, _machine_busy())
+            sample = Sample(time.monotonic(), cpu, machine_busy())
             # Memory now and then, and whenever processes came or went (a short run).
             if count % self.memory_every == 0 or set(pids) != remembered:
                 sample.memory = {n: m for n, p in pids.items() if (m := _memory_kib(p))}

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from swarm_cli import bagread
+from swarm_cli import bagread, bench
 from swarm_msgs_py import dds
 
 from .live import LiveRun, logs_with_tracebacks
@@ -81,8 +81,7 @@ def _rss_mb(pid: int) -> float:
 
 
 def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return bench.stat_cpu_ticks(Path(f"/proc/{pid}/stat").read_text()) / bench.CLOCK_TICKS
 
 
 def _rate(statuses: list[dict], start: float, end: float) -> float:
