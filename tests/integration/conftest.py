@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -38,3 +39,19 @@ def swarm_cli():
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait(10)
+
+
+def run_child_report(code: str, env: dict[str, str], timeout: float) -> dict:
+    """Run ``python -c code`` in its own process group (always reaped, by group) and return
+    the JSON report its last stdout line holds; the child must exit 0."""
+    process = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    try:
+        output, errors = process.communicate(timeout=timeout)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(10)
+    assert process.returncode == 0, errors
+    return json.loads(output.strip().splitlines()[-1])

@@ -3,17 +3,11 @@ shared-memory transport (which would outlive a SIGKILLed robot and block its pee
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import subprocess
-import sys
-
 import pytest
 
 from swarm_msgs_py import dds
 
-from .conftest import REPO
+from .conftest import run_child_report
 
 # Runs in the child: one node, then report its DDS threads and the local addresses of its UDP
 # sockets (from /proc, matched by socket inode).
@@ -51,17 +45,7 @@ def test_a_participant_stays_on_loopback_without_shared_memory(tmp_path, domain_
                                                                role: str) -> None:
     config = dds.write_profiles(tmp_path, domain_id)
     env = dds.environment(config, role)
-    process = subprocess.Popen([sys.executable, "-c", _PROBE], cwd=REPO, env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
-    try:
-        output, errors = process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(10)
-    assert process.returncode == 0, errors
-    report = json.loads(output.strip().splitlines()[-1])
+    report = run_child_report(_PROBE, env, timeout=60)
     assert any(t.startswith("dds.udp") for t in report["threads"]), report
     assert not [t for t in report["threads"] if t.startswith("dds.shm")], report
     # /proc/net/udp holds addresses as little-endian hex: 0100007F is 127.0.0.1.

@@ -4,17 +4,11 @@ of one, ``qos.COMMAND_QOS``) with the time this process received it, then nothin
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import subprocess
-import sys
-
 import pytest
 
 from swarm_msgs_py import dds
 
-from .conftest import REPO
+from .conftest import run_child_report
 
 pytestmark = pytest.mark.integration
 
@@ -60,17 +54,7 @@ def test_a_polled_subscription_keeps_the_newest_and_never_runs(tmp_path, domain_
     # One participant alone (a SERVER needs no other to match its own endpoints).
     config = dds.write_profiles(tmp_path, domain_id)
     env = {**dds.environment(config, "server"), "ROS_LOG_DIR": str(tmp_path / "ros")}
-    process = subprocess.Popen([sys.executable, "-c", _CHILD], cwd=REPO, env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
-    try:
-        output, errors = process.communicate(timeout=90)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(10)
-    assert process.returncode == 0, errors
-    report = json.loads(output.strip().splitlines()[-1])
+    report = run_child_report(_CHILD, env, timeout=90)
     assert report["matched"] == 1, report
     assert report["first"] == [199.0, 0.0], report  # the newest; the 199 before it are gone
     assert report["before"] <= report["received_ns"] <= report["after"], report
