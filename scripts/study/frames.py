@@ -3,7 +3,9 @@
     .venv/bin/python scripts/study/frames.py --scenario flat --robots 30 --seed 2 \
         --steps 600 --every 100 --out /tmp/frames.png [-r dead_band=0.005]
 
-Also usable on saved poses: ``--poses a.npy b.npy`` draws those instead of running.
+Also usable on saved poses: ``--poses a.npy b.npy`` draws those instead of running, and on a
+recorded run: ``--bag RUN/bag --times 5 20 80 300`` draws its ground truth at those sim times (s)
+(the scenario from ``--scenario``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from study_headless import robot_overrides, study_scenario  # noqa: E402
 
-from swarm_cli import headless  # noqa: E402
+from swarm_cli import bagread, headless  # noqa: E402
 
 
 def draw(ax, xy: np.ndarray, scenario, title: str, modes: list[str] | None = None) -> None:
@@ -52,12 +54,24 @@ def main() -> int:
     parser.add_argument("--cols", type=int, default=3)
     parser.add_argument("-r", action="append", default=[])
     parser.add_argument("--poses", nargs="*", default=[])
+    parser.add_argument("--bag", type=Path, help="a recorded run's bag folder")
+    parser.add_argument("--times", type=float, nargs="*", default=[], help="sim s, with --bag")
     parser.add_argument("--out", default="/tmp/frames.png")
     args = parser.parse_args()
     scenario = study_scenario(args.scenario, args.seed, args.robots)
     frames = []
     if args.poses:
         frames = [(np.load(p)[:, :2], Path(p).stem, None) for p in args.poses]
+    elif args.bag:
+        wanted = sorted(args.times)
+        for frame in bagread.frames(args.bag):
+            seconds = frame.stamp_ns * 1e-9
+            # The first frame at or after each wanted time.
+            while wanted and seconds >= wanted[0] - 1e-6:
+                wanted.pop(0)
+                frames.append((frame.xy, f"t = {seconds:.0f} s", None))
+            if not wanted:
+                break
     else:
         overrides = robot_overrides(args.r)
         state = headless.start(scenario, overrides)
