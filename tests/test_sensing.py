@@ -11,6 +11,7 @@ from shapely.geometry.polygon import orient
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.sensing import (
     NoiseModel,
+    PairList,
     _shuffle_within,
     border_readings,
     closer_than,
@@ -161,6 +162,38 @@ def test_closer_than_is_hypot_including_gaps_a_hair_either_side_of_the_radius() 
         np.testing.assert_array_equal(closer_than(gap_x, gap_y, odd), np.hypot(gap_x, gap_y) < odd)
 
 
+def test_the_pair_list_gives_what_pairs_within_gives_while_bodies_move_appear_and_vanish() -> None:
+    rng = np.random.default_rng(8)
+    robots = rng.uniform(0, 12, (300, 2))
+    static = rng.uniform(0, 12, (6, 2))
+    pair_list = PairList()
+    for step in range(60):
+        # Small moves (the candidates are kept) and, now and then, large ones (rebuilt).
+        robots = robots + rng.normal(0.0, 0.3 if step % 7 == 3 else 0.01, robots.shape)
+        if step == 20:
+            robots = np.delete(robots, 17, axis=0)  # a removal: every later row shifts
+        if step == 30:
+            static = np.vstack((static, robots[:2]))  # static bodies on top of robots
+        if step == 40:
+            robots = np.vstack((robots, rng.uniform(0, 12, (3, 2))))
+        bodies = np.vstack((robots, static))
+        mine = pair_list.pairs(robots.shape[0], bodies, 2.5)
+        expected = pairs_within(robots, bodies, 2.5)
+        np.testing.assert_array_equal(mine[0], expected[0])
+        np.testing.assert_array_equal(mine[1], expected[1])
+        assert mine[0].dtype == mine[1].dtype == np.intp
+    assert 5 < pair_list.rebuilds < 40  # kept across most small steps
+    # Gaps exactly at the radius and a body that jumps just past the skin.
+    grid = np.stack(np.meshgrid(np.arange(12) * 0.5, np.arange(9) * 0.5), -1).reshape(-1, 2)
+    for shift in (0.0, 0.2 * 2.5 / 2, 0.26, 1e-13):
+        moved = grid.copy()
+        moved[5] += shift
+        mine = pair_list.pairs(len(grid), moved, 2.5)
+        expected = pairs_within(moved, moved, 2.5)
+        np.testing.assert_array_equal(mine[0], expected[0])
+        np.testing.assert_array_equal(mine[1], expected[1])
+
+
 @pytest.mark.parametrize("top", [30, 2**20])
 def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
     # top = 2**20 leaves too few bits for the index: the other (stable argsort) path.
@@ -171,6 +204,9 @@ def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
     # Equal keys of one observer (a tie the integers cannot separate) fall back to lexsort.
     keys[10:14] = keys[10]
     observer[10:14] = observer[10]
+    np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
+    # Keys one unit in the last place apart: equal in their leading bits, unequal in full.
+    keys[1::2] = np.nextafter(keys[0::2], 1.0)
     np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
     assert _shuffle_within(observer[:0], keys[:0]).size == 0
 

@@ -99,7 +99,8 @@ def split_rows(array: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
 
 def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
                  rng: np.random.Generator, static_xy: np.ndarray | None = None,
-                 tree: cKDTree | None = None) -> list[np.ndarray]:
+                 tree: cKDTree | None = None, pair_list: PairList | None = None
+                 ) -> list[np.ndarray]:
     """Detections of every robot, each (k_i, 2) in its own body frame, shuffled.
 
     Args:
@@ -110,6 +111,8 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
         static_xy: (m, 2) other detectable bodies (dead robots kept as obstacles), world frame.
         tree: a k-d tree to reuse, used only if its points are exactly the robots' positions
             followed by ``static_xy`` (the world's contact check built one over them).
+        pair_list: candidate pairs kept from earlier calls (:class:`PairList`); the same
+            pairs as without it, found more cheaply while the bodies move little.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
@@ -117,7 +120,8 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     if count == 0:
         return []
     bodies = np.vstack((poses[:, :2], static_xy))
-    observer, target = pairs_within(poses[:, :2], bodies, radius, tree)
+    observer, target = (pairs_within(poses[:, :2], bodies, radius, tree) if pair_list is None
+                        else pair_list.pairs(count, bodies, radius, tree))
     # Everything at once (the per-robot loop cost ~20 ms a step at 100 robots): each pair in
     # the observer's body frame, noise for the pairs in range, then a shuffle within each
     # observer's readings (random keys, sorted per observer) so order leaks no identity.
@@ -192,6 +196,118 @@ def pairs_within(observers: np.ndarray, bodies: np.ndarray, radius: float,
             (keys & kind((1 << bits) - 1)).astype(np.intp))
 
 
+class PairList:
+    """The pairs of :func:`pairs_within`, from candidates kept while the bodies move little.
+
+    A Verlet list: every pair closer than ``radius + skin`` metres is found once (k-d tree)
+    and kept, with the positions of that moment. While no body has moved more than
+    ``skin / 2`` since, every pair now closer than ``radius`` is among the candidates
+    (triangle inequality), so a step only decides closeness on the candidates, exactly as
+    :func:`pairs_within` does (:func:`closer_than` of the same world-frame gaps), and keeps
+    them in the order sorted once: no tree query and no sort. Any other call (more or fewer
+    bodies, another radius, a body moved too far) builds the candidates again. Only the
+    rows' positions matter, not which robot a row is, so removals and spawns need no notice.
+
+    Attributes:
+        skin_fraction: the skin as a fraction of the radius. Larger: more candidates to decide
+            each step, fewer rebuilds (at 0.2 and SB = 2.5 m, 1.44 times the pairs, and a
+            rebuild after 5 steps of every robot at 0.5 m/s, dt = 0.1 s).
+        rebuilds: how many times the candidates were built (for tests and benchmarks).
+    """
+
+    def __init__(self, skin_fraction: float = 0.2) -> None:
+        if not 0.0 < skin_fraction < 1e3:
+            raise ValueError(f"PairList: skin_fraction must be in (0, 1000), got {skin_fraction}")
+        self.skin_fraction = float(skin_fraction)
+        self.rebuilds = 0
+        self._key: tuple[int, int, float] | None = None
+        self._anchor = np.zeros((0, 2))  # positions when the candidates were built, metres
+        self._limit = -1.0  # squared displacement allowed before a rebuild, m^2
+        self._first = self._second = np.zeros(0, dtype=np.intp)  # unordered, first < second
+        self._observer = self._target = np.zeros(0, dtype=np.intp)  # directed, sorted
+        self._undirected = np.zeros(0, dtype=np.intp)  # directed pair -> its unordered row
+
+    def pairs(self, count: int, bodies: np.ndarray, radius: float,
+              tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``pairs_within(bodies[:count], bodies, radius, tree)``: the same arrays.
+
+        Args:
+            count: how many of the first rows of ``bodies`` are observers (live robots).
+            bodies: (m, 2) positions, world frame, metres.
+            radius: sensing radius, metres.
+            tree: a k-d tree over exactly ``bodies``, used if the candidates are rebuilt.
+        """
+        bodies = np.asarray(bodies, dtype=float).reshape(-1, 2)
+        radius = float(radius)
+        total = bodies.shape[0]
+        if count == 0 or total < 2 or not 0.0 < radius < np.inf:
+            return pairs_within(bodies[:count], bodies, radius, tree)
+        body_x, body_y = np.ascontiguousarray(bodies[:, 0]), np.ascontiguousarray(bodies[:, 1])
+        if not (self._key == (count, total, radius) and self._still(body_x, body_y)):
+            self._build(count, bodies, radius, tree)
+        first, second = self._first, self._second
+        close = closer_than(body_x.take(second) - body_x.take(first),
+                            body_y.take(second) - body_y.take(first), radius)
+        keep = close.take(self._undirected)
+        return self._observer[keep], self._target[keep]
+
+    def _still(self, body_x: np.ndarray, body_y: np.ndarray) -> bool:
+        """Whether no body moved more than the skin allows since the candidates were built."""
+        moved_x = body_x - self._anchor[:, 0]
+        moved_y = body_y - self._anchor[:, 1]
+        moved_x *= moved_x
+        moved_y *= moved_y
+        moved_x += moved_y
+        # Written so that NaN (a comparison that fails) rebuilds.
+        return bool(moved_x.max() <= self._limit)
+
+    def _build(self, count: int, bodies: np.ndarray, radius: float,
+               tree: cKDTree | None) -> None:
+        total = bodies.shape[0]
+        skin = self.skin_fraction * radius
+        # Rounding of the coordinates (~1e-16 of their size) and of the tree's distances is
+        # covered by a margin far above it: asked a hair further, the moves allowed a hair
+        # less. Where the coordinates are so large that the margin eats the skin, every call
+        # rebuilds (still exact).
+        size = float(np.max(np.abs(bodies))) + radius + skin
+        margin = 1e-6 * skin + 1e-12 * size
+        reach = (radius + skin) * (1.0 + 1e-9) + margin
+        half = 0.5 * skin - margin
+        if tree is None or tree.n != total or not np.array_equal(tree.data, bodies):
+            tree = cKDTree(bodies, balanced_tree=False, compact_nodes=False)
+        found = tree.query_pairs(reach, output_type="ndarray")
+        first, second = found[:, 0], found[:, 1]  # first < second
+        live = first < count  # a pair of two static bodies has no observer
+        first, second = first[live].astype(np.intp), second[live].astype(np.intp)
+        backward = np.flatnonzero(second < count)
+        rows = first.size
+        # Directed candidates sorted by (observer, target), each with its unordered row: one
+        # integer per pair (observer, target, row), sorted.
+        observer = np.concatenate((first, second[backward]))
+        target = np.concatenate((second, first[backward]))
+        undirected = np.concatenate((np.arange(rows), backward))
+        body_bits = max(int(total - 1).bit_length(), 1)
+        row_bits = max(int(rows).bit_length(), 1)
+        if 2 * body_bits + row_bits <= 64:
+            keys = observer.astype(np.uint64) << np.uint64(body_bits + row_bits)
+            keys |= target.astype(np.uint64) << np.uint64(row_bits)
+            keys |= undirected.astype(np.uint64)
+            keys.sort()
+            observer = (keys >> np.uint64(body_bits + row_bits)).astype(np.intp)
+            target = ((keys >> np.uint64(row_bits))
+                      & np.uint64((1 << body_bits) - 1)).astype(np.intp)
+            undirected = (keys & np.uint64((1 << row_bits) - 1)).astype(np.intp)
+        else:
+            order = np.lexsort((target, observer))
+            observer, target, undirected = observer[order], target[order], undirected[order]
+        self._first, self._second = first, second
+        self._observer, self._target, self._undirected = observer, target, undirected
+        self._anchor = bodies.copy()
+        self._limit = half * half if half > 0.0 else -1.0
+        self._key = (count, total, radius)
+        self.rebuilds += 1
+
+
 def closer_than(gap_x: np.ndarray, gap_y: np.ndarray, radius: float) -> np.ndarray:
     """``np.hypot(gap_x, gap_y) < radius``, the same booleans, mostly without the hypot.
 
@@ -213,6 +329,56 @@ def closer_than(gap_x: np.ndarray, gap_y: np.ndarray, radius: float) -> np.ndarr
 def _shuffle_within(observer: np.ndarray, keys: np.ndarray) -> np.ndarray:
     """The order of ``np.lexsort((keys, observer))`` (``observer`` sorted, ``keys`` in [0, 1)):
     by observer, then by key.
+
+    One 32-bit integer per reading where it fits (a 32-bit sort costs a third of a 64-bit
+    one): the observer in the high bits, then the key's leading bits, then the reading's
+    position among its observer's readings (a few bits, where the whole index would take 18).
+    Truncating a key keeps the order of unequal keys or makes them equal, never swaps them;
+    the readings of one observer whose leading bits are equal (a few hundred a step at
+    10 000 robots) are then put in the order of their whole keys, ties by position, as the
+    stable lexsort does. Otherwise :func:`_shuffle_within_wide`.
+    """
+    size = observer.size
+    if size < 2048:  # a few calls more than the wide path: cheaper only for many readings
+        return _shuffle_within_wide(observer, keys)
+    observer = np.asarray(observer)
+    observer_bits = max(int(observer[-1]).bit_length(), 1)
+    # Where each observer's readings start (observer is sorted), for every reading.
+    new = np.flatnonzero(observer[1:] != observer[:-1])
+    new += 1
+    lengths = np.diff(new, prepend=0, append=size)
+    start = np.repeat(np.concatenate(([0], new)), lengths)
+    longest = int(lengths.max())
+    position_bits = max(int(longest - 1).bit_length(), 1)
+    key_bits = 32 - observer_bits - position_bits
+    # About size * longest / 2**key_bits readings tie on their leading bits: beyond a few
+    # percent, the wide keys are cheaper.
+    if key_bits < 10 or longest > 2 ** (key_bits - 5):
+        return _shuffle_within_wide(observer, keys)
+    keys = np.asarray(keys, dtype=float)
+    # floor(key * 2**key_bits), exactly (a power of two scales without rounding): the key's
+    # leading bits.
+    combined = observer.astype(np.uint32)
+    combined <<= np.uint32(key_bits + position_bits)
+    combined |= (keys * 2.0**key_bits).astype(np.int32).view(np.uint32) << np.uint32(
+        position_bits)
+    position = np.arange(size, dtype=np.intp)
+    position -= start
+    combined |= position.astype(np.uint32)
+    combined.sort()
+    order = (combined & np.uint32((1 << position_bits) - 1)).astype(np.intp)
+    order += start  # each observer's readings stay where they were
+    leading = combined >> np.uint32(position_bits)
+    tied = np.flatnonzero(leading[1:] == leading[:-1])
+    if tied.size:
+        rows = np.union1d(tied, tied + 1)  # runs of equal leading bits, each contiguous
+        within = order[rows]
+        order[rows] = within[np.lexsort((keys[within], leading[rows]))]
+    return order
+
+
+def _shuffle_within_wide(observer: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """:func:`_shuffle_within` with 64-bit keys.
 
     One 64-bit integer per reading: the observer in the high bits, then the key's leading
     bits, then (where they fit) the reading's own index, so that a plain sort (no argsort)

@@ -23,7 +23,7 @@ from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, step_bodies
 from swarm_world.core.placement import spread
 from swarm_world.core.scenario import Scenario
-from swarm_world.core.sensing import NoiseModel, border_readings, sense_robots
+from swarm_world.core.sensing import NoiseModel, PairList, border_readings, sense_robots
 
 
 class Reading(NamedTuple):
@@ -64,6 +64,8 @@ class World:
         self._static: dict[str, np.ndarray] = {}
         # The last contact check's k-d tree, over the poses and static bodies sense will see.
         self._tree: cKDTree | None = None
+        # Sensing's candidate pairs, kept across steps while the bodies move little.
+        self._pairs = PairList()
         self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
@@ -126,7 +128,7 @@ class World:
         poses = self._poses
         radius = self.scenario.sensing.radius
         detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy(),
-                                  self._tree)
+                                  self._tree, self._pairs)
         feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
         return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
