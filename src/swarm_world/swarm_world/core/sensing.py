@@ -19,6 +19,10 @@ from scipy.spatial import cKDTree
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import wrap_angle
 
+# Pairs per chunk where sensing works through them in pieces: 8 000 keeps every temporary
+# under 128 KiB (glibc's smallest threshold for a fresh mapping) and in the L2 cache.
+_CHUNK = 8000
+
 
 @dataclass(frozen=True)
 class NoiseModel:
@@ -52,26 +56,24 @@ def _noisy_polar(body_xy: np.ndarray, noise: NoiseModel, rng: np.random.Generato
 
 
 def _noisy_xy(body_x: np.ndarray, body_y: np.ndarray, noise: NoiseModel,
-              rng: np.random.Generator) -> np.ndarray:
+              rng: np.random.Generator, out: np.ndarray | None = None) -> np.ndarray:
     """:func:`_noisy_polar` of the points (body_x, body_y) (1-d, overwritten), as one (k, 2)
-    array: the same operations in the same order, with fewer temporaries."""
-    draws = rng.standard_normal((body_x.shape[0], 2))
-    scale = noise.range_fraction * draws[:, 0]
+    array (``out`` if given): the same operations in the same order, with fewer temporaries."""
+    size = body_x.shape[0]
+    draws = rng.standard_normal((size, 2))
+    scale = np.multiply(draws[:, 0], noise.range_fraction)
     scale += 1.0
     np.maximum(scale, 0.0, out=scale)
-    turn = noise.bearing * draws[:, 1]
+    turn = np.multiply(draws[:, 1], noise.bearing)
     cos = np.cos(turn)
     sin = np.sin(turn, out=turn)
     x = np.multiply(body_x, scale, out=body_x)
     y = np.multiply(body_y, scale, out=body_y)
-    # In contiguous buffers, interleaved once at the end (strided writes cost twice as much).
-    rotated_x = cos * x
-    rotated_x -= np.multiply(sin, y, out=scale)  # cos x - sin y
-    rotated_y = np.multiply(sin, x, out=scale)
-    rotated_y += np.multiply(cos, y, out=sin)  # sin x + cos y
-    noisy = np.empty((body_x.shape[0], 2))
-    noisy[:, 0] = rotated_x
-    noisy[:, 1] = rotated_y
+    noisy = np.empty((size, 2)) if out is None else out
+    # cos x - sin y, then sin x + cos y, each written once into its column.
+    np.subtract(np.multiply(cos, x, out=draws[:, 0]), np.multiply(sin, y, out=scale),
+                out=noisy[:, 0])
+    np.add(np.multiply(sin, x, out=scale), np.multiply(cos, y, out=sin), out=noisy[:, 1])
     return noisy
 
 
@@ -128,19 +130,30 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     # What depends on the observer only (its heading's cosine and sine) once per robot, then
     # gathered; gathers with take from contiguous columns (2-d fancy indexing costs up to
     # 30 times more).
+    #
+    # In chunks of the pairs: the temporaries stay small (in cache, and reused by the
+    # allocator: whole-size ones cost ~5 000 page faults a step at 10 000 robots, as the heap
+    # grew and was trimmed back each step). The normal draws come chunk after chunk, which
+    # is the same stream as one draw of them all.
     body_x, body_y = np.ascontiguousarray(bodies[:, 0]), np.ascontiguousarray(bodies[:, 1])
     heading = np.ascontiguousarray(poses[:, 2])
-    cos, sin = np.cos(heading).take(observer), np.sin(heading).take(observer)
-    gap_x = body_x.take(target)
-    gap_x -= body_x.take(observer)
-    gap_y = body_y.take(target)
-    gap_y -= body_y.take(observer)
-    along = cos * gap_x
-    along += sin * gap_y
-    across = cos * gap_y
-    across -= sin * gap_x  # = -sin gap_x + cos gap_y, bit for bit
-    noisy = _noisy_xy(along, across, noise, rng)
-    noisy = np.take(noisy, _shuffle_within(observer, rng.random(observer.size)), axis=0)
+    cos_heading, sin_heading = np.cos(heading), np.sin(heading)
+    size = observer.size
+    noisy = np.empty((size, 2))
+    for begin in range(0, size, _CHUNK):
+        end = min(begin + _CHUNK, size)
+        seer, seen = observer[begin:end], target[begin:end]
+        cos, sin = cos_heading.take(seer), sin_heading.take(seer)
+        gap_x = body_x.take(seen)
+        gap_x -= body_x.take(seer)
+        gap_y = body_y.take(seen)
+        gap_y -= body_y.take(seer)
+        along = cos * gap_x
+        along += sin * gap_y
+        across = np.multiply(cos, gap_y, out=cos)
+        across -= np.multiply(sin, gap_x, out=sin)  # = -sin gap_x + cos gap_y, bit for bit
+        _noisy_xy(along, across, noise, rng, out=noisy[begin:end])
+    noisy = np.take(noisy, _shuffle_within(observer, rng.random(size)), axis=0)
     # observer is sorted: its counts are the steps of a search, cheaper than a bincount.
     ends = np.searchsorted(observer, np.arange(1, count + 1))
     return split_rows(noisy, np.diff(ends, prepend=0))
@@ -246,10 +259,16 @@ class PairList:
         if not (self._key == (count, total, radius) and self._still(body_x, body_y)):
             self._build(count, bodies, radius, tree)
         first, second = self._first, self._second
-        close = closer_than(body_x.take(second) - body_x.take(first),
-                            body_y.take(second) - body_y.take(first), radius)
+        close = np.empty(first.size, dtype=bool)
+        for begin in range(0, first.size, _CHUNK):  # small temporaries, as in sense_robots
+            one, other = first[begin:begin + _CHUNK], second[begin:begin + _CHUNK]
+            gap_x = body_x.take(other)
+            gap_x -= body_x.take(one)
+            gap_y = body_y.take(other)
+            gap_y -= body_y.take(one)
+            close[begin:begin + _CHUNK] = closer_than(gap_x, gap_y, radius)
         keep = close.take(self._undirected)
-        return self._observer[keep], self._target[keep]
+        return np.compress(keep, self._observer), np.compress(keep, self._target)
 
     def _still(self, body_x: np.ndarray, body_y: np.ndarray) -> bool:
         """Whether no body moved more than the skin allows since the candidates were built."""
