@@ -7,6 +7,9 @@ sim time, ``step * dt``.
 
 from __future__ import annotations
 
+import gc
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import partial
 from typing import NamedTuple
 
@@ -40,6 +43,18 @@ class Reading(NamedTuple):
 # Reading from a (detections, feet, tangents) tuple, called from C: a third of the cost of
 # Reading(*fields) when 10 000 are made a step.
 _reading = partial(tuple.__new__, Reading)
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector off for the block (as it was after it)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 class World:
@@ -130,7 +145,14 @@ class World:
         detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy(),
                                   self._tree, self._pairs)
         feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
-        return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
+        # 10 000 Readings are 10 000 objects the cyclic collector tracks (a tuple subclass
+        # stays tracked), and none can be in a cycle: with the collector running, building
+        # them triggered ~14 young collections and one of the middle generation each step,
+        # and promoted every step's Readings towards the oldest generation (a full collection
+        # of the whole process every ~7 steps, ~50 ms at 10 000 robots). Paused, the next
+        # young collection sees them once.
+        with _collector_paused():
+            return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
     def advance(self) -> None:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
