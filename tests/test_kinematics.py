@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from shapely.geometry import Point, Polygon, box
 from shapely.geometry.polygon import orient
 
@@ -96,3 +97,29 @@ def test_the_border_band_is_a_superset_on_the_shipped_scenarios(name: str) -> No
         assert space.near_border(xy, within)[distance < within].all()
         exact = space.contains(xy) & (distance >= within)
         np.testing.assert_array_equal(space.discs_fit(xy, within), exact)
+
+
+@pytest.mark.parametrize("name", ["flat", "obstacle", "curved"])
+def test_the_grid_of_inside_cells_changes_no_answer(name: str) -> None:
+    # Many points (the grid is used) at random and on the cells' edges and corners, where a
+    # rounded cell index could put a point in its neighbour: the same booleans as testing
+    # every point against the band and the clear region.
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    space = FreeSpace(scenario.free_space)
+    x0, y0, x1, y1 = scenario.free_space.bounds
+    rng = np.random.default_rng(11)
+    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (3000, 2))
+    for within in (0.1, 2.5):
+        space.near_border(xy, within)  # builds the cells
+        cells = space._cells[within]
+        edges = np.stack(np.meshgrid(
+            cells.origin[0] + np.arange(cells.columns + 1) * cells.cell,
+            cells.origin[1] + np.arange(cells.rows + 1) * cells.cell), -1).reshape(-1, 2)
+        edges = edges[rng.choice(len(edges), 2000, replace=False)]
+        points = np.vstack((xy, edges, np.nextafter(edges, -np.inf), np.nextafter(edges, np.inf)))
+        band = space._band(within)
+        np.testing.assert_array_equal(space.near_border(points, within),
+                                      shapely.contains_xy(band, points[:, 0], points[:, 1]))
+        distance = space.distance_to_border(points)
+        np.testing.assert_array_equal(space.discs_fit(points, within),
+                                      space.contains(points) & (distance >= within))

@@ -32,6 +32,47 @@ class BorderPoints:
     distances: np.ndarray
 
 
+# Points per call from which the cells pay for themselves (building them costs 20-50 ms once
+# per distance; testing 10 000 points on them saves ~1.4 ms a call).
+_GRID_FROM = 2000
+
+
+class _InsideCells:
+    """A grid over a region whose cells lie properly inside it: a point in such a cell is
+    inside the region without a point-in-polygon test (a few numpy operations instead).
+
+    Each cell is tested grown by a margin far above the rounding of a point's cell index, so
+    a point put in a neighbouring cell by rounding is still inside.
+    """
+
+    def __init__(self, region: shapely.Geometry, per_side: int = 128) -> None:
+        min_x, min_y, max_x, max_y = region.bounds
+        extent = max(max_x - min_x, max_y - min_y)
+        self.cell = extent / per_side
+        self.origin = (min_x, min_y)
+        self.columns = max(int(np.ceil((max_x - min_x) / self.cell)), 1)
+        rows = max(int(np.ceil((max_y - min_y) / self.cell)), 1)
+        margin = 1e-9 * (extent + max(abs(min_x), abs(min_y), abs(max_x), abs(max_y)))
+        left = min_x + np.arange(self.columns) * self.cell
+        bottom = min_y + np.arange(rows) * self.cell
+        left, bottom = np.meshgrid(left, bottom)
+        boxes = shapely.box(left - margin, bottom - margin, left + self.cell + margin,
+                            bottom + self.cell + margin)
+        self.inside = shapely.contains_properly(region, boxes).ravel()
+        self.rows = rows
+
+    def settled(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(n,) whether each point (metres) lies in a cell inside the region."""
+        column = np.floor((x - self.origin[0]) / self.cell)
+        row = np.floor((y - self.origin[1]) / self.cell)
+        # Written so that NaN is outside.
+        on_grid = (column >= 0) & (column < self.columns) & (row >= 0) & (row < self.rows)
+        settled = np.zeros(x.shape[0], dtype=bool)
+        index = (row[on_grid] * self.columns + column[on_grid]).astype(np.intp)
+        settled[on_grid] = self.inside.take(index)
+        return settled
+
+
 class FreeSpace:
     """A polygon with holes: walls (its exterior) and obstacles (its holes).
 
@@ -49,6 +90,7 @@ class FreeSpace:
         shapely.prepare(self.boundary)
         self._bands: dict[float, shapely.Geometry | None] = {}
         self._clear: dict[float, shapely.Geometry | None] = {}
+        self._cells: dict[float, _InsideCells | None] = {}
 
     def near_border(self, xy: np.ndarray, within: float) -> np.ndarray:
         """(n,) a cheap superset of the points closer than ``within`` metres to the border.
@@ -62,7 +104,13 @@ class FreeSpace:
         band = self._band(within)
         if band is None:
             return np.ones(xy.shape[0], dtype=bool)
-        return shapely.contains_xy(band, xy[:, 0], xy[:, 1])
+        # The same booleans as the test on every point: the points in cells inside the clear
+        # part (free space outside the band) are not in the band; only the others are tested.
+        x, y = xy[:, 0], xy[:, 1]
+        near = ~self._settled_in_clear(x, y, within)
+        rest = np.flatnonzero(near)
+        near[rest] = shapely.contains_xy(band, x[rest], y[rest])
+        return near
 
     def _band(self, within: float) -> shapely.Geometry | None:
         """The border grown by a little more than ``within`` (None: everything is near)."""
@@ -81,6 +129,7 @@ class FreeSpace:
         if len(self._bands) > 8:
             self._bands.clear()
             self._clear.clear()
+            self._cells.clear()
         self._bands[within] = band
         return band
 
@@ -94,6 +143,19 @@ class FreeSpace:
                 shapely.prepare(clear)
             self._clear[radius] = clear
         return self._clear[radius]
+
+    def _settled_in_clear(self, x: np.ndarray, y: np.ndarray, radius: float) -> np.ndarray:
+        """(n,) points that are surely in :meth:`_clear_of` ``radius`` (a cheap subset of them:
+        those in grid cells properly inside it)."""
+        radius = float(radius)
+        clear = self._clear_of(radius)
+        if x.shape[0] < _GRID_FROM:
+            return np.zeros(x.shape[0], dtype=bool)
+        if radius not in self._cells:
+            self._cells[radius] = (None if clear is None or clear.is_empty
+                                   else _InsideCells(clear))
+        cells = self._cells[radius]
+        return np.zeros(x.shape[0], dtype=bool) if cells is None else cells.settled(x, y)
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
         """(n,) whether each point is in free space (not on or beyond the border)."""
@@ -111,8 +173,10 @@ class FreeSpace:
         # Most points are clear of the border: one point-in-polygon test settles them; the
         # others get the exact test.
         clear = self._clear_of(radius)
-        fit = (np.zeros(xy.shape[0], dtype=bool) if clear is None
-               else shapely.contains_xy(clear, xy[:, 0], xy[:, 1]))
+        fit = self._settled_in_clear(xy[:, 0], xy[:, 1], radius)
+        if clear is not None:  # the same booleans as the test on every point
+            unsure = np.flatnonzero(~fit)
+            fit[unsure] = shapely.contains_xy(clear, xy[unsure, 0], xy[unsure, 1])
         rest = np.flatnonzero(~fit)
         fit[rest] = self.contains(xy[rest]) & (self.distance_to_border(xy[rest]) >= radius)
         return fit

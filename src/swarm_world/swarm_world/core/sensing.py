@@ -19,9 +19,11 @@ from scipy.spatial import cKDTree
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import wrap_angle
 
-# Pairs per chunk where sensing works through them in pieces: 8 000 keeps every temporary
-# under 128 KiB (glibc's smallest threshold for a fresh mapping) and in the L2 cache.
-_CHUNK = 8000
+# Pairs per chunk where sensing works through them in pieces: small enough that the
+# temporaries (128 KB each) stay in cache and are reused by the allocator from one chunk to
+# the next, large enough that the per-call cost of ~30 numpy calls a chunk stays small (at
+# 10 000 robots 4 000: 46.8 ms a sense, 8 000: 44.1, 16 000: 43.1, 32 000: 43.6).
+_CHUNK = 16000
 
 
 @dataclass(frozen=True)
@@ -133,8 +135,8 @@ def sense_robots(poses: np.ndarray, radius: float, noise: NoiseModel,
     #
     # In chunks of the pairs: the temporaries stay small (in cache, and reused by the
     # allocator: whole-size ones cost ~5 000 page faults a step at 10 000 robots, as the heap
-    # grew and was trimmed back each step). The normal draws come chunk after chunk, which
-    # is the same stream as one draw of them all.
+    # grew and was trimmed back each step, ~9 ms of CPU). The normal draws come chunk after
+    # chunk, which is the same stream as one draw of them all.
     body_x, body_y = np.ascontiguousarray(bodies[:, 0]), np.ascontiguousarray(bodies[:, 1])
     heading = np.ascontiguousarray(poses[:, 2])
     cos_heading, sin_heading = np.cos(heading), np.sin(heading)
