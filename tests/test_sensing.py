@@ -194,6 +194,50 @@ def test_the_pair_list_gives_what_pairs_within_gives_while_bodies_move_appear_an
         np.testing.assert_array_equal(mine[1], expected[1])
 
 
+def _plain_sense_robots(poses, radius, noise, rng, static_xy):
+    """sense_robots as it was before the pair list, the chunks and the 32-bit shuffle: one
+    pass over all pairs from pairs_within, the shuffle by lexsort."""
+    bodies = np.vstack((poses[:, :2], static_xy))
+    observer, target = pairs_within(poses[:, :2], bodies, radius)
+    cos, sin = np.cos(poses[:, 2])[observer], np.sin(poses[:, 2])[observer]
+    gap_x = bodies[target, 0] - bodies[observer, 0]
+    gap_y = bodies[target, 1] - bodies[observer, 1]
+    x, y = cos * gap_x + sin * gap_y, cos * gap_y - sin * gap_x
+    draws = rng.standard_normal((observer.size, 2))
+    scale = np.maximum(noise.range_fraction * draws[:, 0] + 1.0, 0.0)
+    turn = noise.bearing * draws[:, 1]
+    x, y = x * scale, y * scale
+    noisy = np.column_stack((np.cos(turn) * x - np.sin(turn) * y,
+                             np.sin(turn) * x + np.cos(turn) * y))
+    noisy = noisy[np.lexsort((rng.random(observer.size), observer))]
+    return np.split(noisy, np.cumsum(np.bincount(observer, minlength=poses.shape[0]))[:-1])
+
+
+def test_sensing_over_steps_is_bit_for_bit_the_plain_version() -> None:
+    # Enough pairs for several chunks and the 32-bit shuffle, bodies moving (the pair list
+    # kept and rebuilt), static bodies: every reading equal, bit for bit, and the generator
+    # left in the same state.
+    layout = np.random.default_rng(12)
+    row, column = np.divmod(np.arange(1600), 40)
+    xy = np.column_stack((column + 0.5 * (row % 2), row * np.sqrt(3.0) / 2.0))
+    poses = np.column_stack((xy + layout.normal(0.0, 0.05, xy.shape),
+                             layout.uniform(-np.pi, np.pi, len(xy))))
+    static_xy = layout.uniform(0.0, 40.0, (5, 2))
+    noise = NoiseModel(0.10, 0.02)
+    mine, theirs = np.random.default_rng(13), np.random.default_rng(13)
+    pair_list = PairList()
+    for step in range(12):
+        poses[:, :2] += layout.normal(0.0, 0.2 if step == 6 else 0.02, (len(poses), 2))
+        fast = sense_robots(poses, 2.5, noise, mine, static_xy, pair_list=pair_list)
+        slow = _plain_sense_robots(poses, 2.5, noise, theirs, static_xy)
+        assert sum(len(piece) for piece in fast) > 16_000  # two chunks or more
+        for a, b in zip(fast, slow, strict=True):
+            assert a.shape == b.shape
+            assert a.tobytes() == b.tobytes()
+    assert 2 <= pair_list.rebuilds < 12
+    assert mine.random() == theirs.random()
+
+
 @pytest.mark.parametrize("top", [30, 2**20])
 def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
     # top = 2**20 leaves too few bits for the index: the other (stable argsort) path.
