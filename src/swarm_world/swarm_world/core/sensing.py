@@ -291,6 +291,8 @@ class PairList:
         # less. Where the coordinates are so large that the margin eats the skin, every call
         # rebuilds (still exact).
         size = float(np.max(np.abs(bodies))) + radius + skin
+        if not np.isfinite(size):  # no bound holds: the candidates are only this call's pairs
+            size, skin = 0.0, 0.0
         margin = 1e-6 * skin + 1e-12 * size
         reach = (radius + skin) * (1.0 + 1e-9) + margin
         half = 0.5 * skin - margin
