@@ -7,6 +7,9 @@ sim time, ``step * dt``.
 
 from __future__ import annotations
 
+import gc
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import partial
 from typing import NamedTuple
 
@@ -23,7 +26,7 @@ from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, step_bodies
 from swarm_world.core.placement import spread
 from swarm_world.core.scenario import Scenario
-from swarm_world.core.sensing import NoiseModel, border_readings, sense_robots
+from swarm_world.core.sensing import NoiseModel, PairList, border_readings, sense_robots
 
 
 class Reading(NamedTuple):
@@ -40,6 +43,18 @@ class Reading(NamedTuple):
 # Reading from a (detections, feet, tangents) tuple, called from C: a third of the cost of
 # Reading(*fields) when 10 000 are made a step.
 _reading = partial(tuple.__new__, Reading)
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector off for the block (as it was after it)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 class World:
@@ -64,6 +79,8 @@ class World:
         self._static: dict[str, np.ndarray] = {}
         # The last contact check's k-d tree, over the poses and static bodies sense will see.
         self._tree: cKDTree | None = None
+        # Sensing's candidate pairs, kept across steps while the bodies move little.
+        self._pairs = PairList()
         self._next_index = len(self._names)
         self.step = 0
         self.contacts = 0
@@ -126,9 +143,16 @@ class World:
         poses = self._poses
         radius = self.scenario.sensing.radius
         detections = sense_robots(poses, radius, self.noise, self.rng, self.static_xy(),
-                                  self._tree)
+                                  self._tree, self._pairs)
         feet, tangents = border_readings(poses, self.free_space, radius, self.noise, self.rng)
-        return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
+        # 10 000 Readings are 10 000 objects the cyclic collector tracks (a tuple subclass
+        # stays tracked), and none can be in a cycle: with the collector running, building
+        # them triggered ~14 young collections and one of the middle generation each step,
+        # and promoted every step's Readings towards the oldest generation (a full collection
+        # of the whole process every ~7 steps, ~50 ms at 10 000 robots). Paused, the next
+        # young collection sees them once.
+        with _collector_paused():
+            return dict(zip(self._names, map(_reading, zip(detections, feet, tangents))))
 
     def advance(self) -> None:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
