@@ -44,6 +44,9 @@ _EGO_TURN_ERROR = 0.02  # sigma of the own rotation, fraction of the commanded o
 _BORDER_Q_DISTANCE = 0.002  # metres per step: border distance process noise of a still robot
 _BORDER_Q_ANGLE = 0.002  # radians per step: the same for the border's direction
 _FAR = 1e6
+_PAIR = np.array([0, 1])  # the two coordinates of a neighbour in the stacked state
+_EYE2 = np.eye(2)  # F and B of the border filter's predict, which only reads them
+_EYE2.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -147,6 +150,14 @@ def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
     return full
 
 
+def _repeated_block_diagonal(block: np.ndarray, count: int) -> np.ndarray:
+    """(2, 2) ``block`` repeated ``count`` times down the diagonal of a (2k, 2k) matrix."""
+    full = np.zeros((2 * count, 2 * count))
+    diagonal = np.arange(count)
+    full.reshape(count, 2, count, 2)[diagonal, :, diagonal, :] = block
+    return full
+
+
 def _diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
     """The (k, 2, 2) diagonal blocks of a (2k, 2k) matrix."""
     count = matrix.shape[0] // 2
@@ -173,6 +184,12 @@ class NeighbourTracker:
         self._nis = np.zeros(0)
         self._misses = np.zeros(0, dtype=int)
         self._hits = np.zeros(0, dtype=int)
+        # One KalmanFilter per stacked size, reused: predict and update replace its x and P
+        # (never write into them) and everything else they read (the identity _I, the inverse)
+        # depends on the size only, so a fresh filter each step computed the same numbers and
+        # its __init__ (six 2n x 2n allocations) was a seventh of the neighbour filter's cost.
+        self._filters: dict[int, KalmanFilter] = {}
+        self._identities: dict[int, np.ndarray] = {}  # B of the predict, read only
 
     def __len__(self) -> int:
         return int(self._x.shape[0])
@@ -185,24 +202,26 @@ class NeighbourTracker:
             covariances = measurement_covariances(detections, params)
             sigmas = np.sqrt(0.5 * np.trace(covariances, axis1=1, axis2=2))
             return NeighbourEstimate(detections.copy(), sigmas, np.ones(len(detections), int))
-        matches, unmatched_tracks, unmatched_detections = [], list(range(len(self))), list(
-            range(len(detections)))
+        unmatched_tracks = np.arange(len(self))
+        unmatched_detections = np.arange(len(detections))
         if len(self):
             kf = self._predict(ego)
             expected = measurement_covariances(kf.x.reshape(-1, 2), params)
-            matches, unmatched_tracks, unmatched_detections = self._associate(
+            tracks, readings, unmatched_tracks, unmatched_detections = self._associate(
                 kf, detections, expected)
-            if matches:
-                self._update(kf, matches, detections, expected)
+            if tracks.size:
+                self._update(kf, tracks, readings, detections, expected)
             self._x = kf.x.reshape(-1, 2)
             self._P = _diagonal_blocks(kf.P)
         self._misses[unmatched_tracks] += 1
         keep = (self._misses <= params.miss_limit) & (
             np.hypot(self._x[:, 0], self._x[:, 1]) < params.sensing_radius * 1.1)
-        self._x, self._P, self._q = self._x[keep], self._P[keep], self._q[keep]
-        self._nis, self._misses, self._hits = self._nis[keep], self._misses[keep], self._hits[keep]
-        if unmatched_detections:
-            new = np.asarray(unmatched_detections)
+        if not keep.all():  # most steps end no track: then the six copies are not needed
+            self._x, self._P, self._q = self._x[keep], self._P[keep], self._q[keep]
+            self._nis, self._misses = self._nis[keep], self._misses[keep]
+            self._hits = self._hits[keep]
+        if unmatched_detections.size:
+            new = unmatched_detections
             self._x = np.vstack((self._x, detections[new]))
             # A new estimate starts with its reading's own covariance (the only time R is taken
             # at the reading rather than at a prediction: there is none yet).
@@ -230,23 +249,31 @@ class NeighbourTracker:
         ego_sigma = (_EGO_TRANSLATION_ERROR * ego.translation
                      + _EGO_TURN_ERROR * abs(ego.dtheta) * ranges)
         q = self._q if self.params.adaptive else np.full(count, self.params.process_noise_max)
-        kf = KalmanFilter(dim_x=2 * count, dim_z=2)
+        kf = self._filters.get(count)
+        if kf is None:
+            kf = self._filters[count] = KalmanFilter(dim_x=2 * count, dim_z=2)
+            self._identities[count] = np.eye(2 * count)
         kf.x = self._x.reshape(-1, 1).copy()
         kf.P = _block_diagonal(self._P)
-        kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=np.eye(2 * count),
+        kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=self._identities[count],
                    # kron(I, F_one) and kron(diag(v), I2), built directly (np.kron was a
                    # tenth of a robot's step).
-                   F=_block_diagonal(np.broadcast_to(F_one, (count, 2, 2))),
+                   F=_repeated_block_diagonal(F_one, count),
                    Q=np.diag(np.repeat(q * q + ego_sigma * ego_sigma, 2)))
         return kf
 
     def _associate(self, kf: KalmanFilter, detections: np.ndarray, expected: np.ndarray
-                   ) -> tuple[list[tuple[int, int]], list[int], list[int]]:
-        """Gated minimum-cost matching; ``expected`` are the tracks' measurement covariances."""
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Gated minimum-cost matching; ``expected`` are the tracks' measurement covariances.
+
+        Returns the matched tracks and their detections (rows, in track order), then the
+        unmatched tracks and the unmatched detections (ascending).
+        """
         count = len(detections)
         tracks = len(self)
         if not count:
-            return [], list(range(tracks)), []
+            none = np.zeros(0, dtype=int)
+            return none, none, np.arange(tracks), none
         # Mahalanobis distance of every (track, detection) pair, 2x2 inverses in closed form.
         x = kf.x.reshape(-1, 2)
         S = (_diagonal_blocks(kf.P) + expected)[:, None, :, :]
@@ -256,20 +283,23 @@ class NeighbourTracker:
         d2 = (d * u * u - (b + c) * u * v + a * v * v) / (a * d - b * c)
         cost = np.where(d2 < _GATE_CHI2, d2, _FAR)
         rows, columns = linear_sum_assignment(cost)
-        matches = [(int(r), int(c)) for r, c in zip(rows, columns) if cost[r, c] < _FAR]
-        matched_rows = {r for r, _ in matches}
-        matched_columns = {c for _, c in matches}
-        return (matches, [r for r in range(tracks) if r not in matched_rows],
-                [c for c in range(count) if c not in matched_columns])
+        gated = cost[rows, columns] < _FAR
+        rows, columns = rows[gated], columns[gated]
+        unmatched_rows = np.ones(tracks, dtype=bool)
+        unmatched_rows[rows] = False
+        unmatched_columns = np.ones(count, dtype=bool)
+        unmatched_columns[columns] = False
+        return (rows, columns, np.flatnonzero(unmatched_rows),
+                np.flatnonzero(unmatched_columns))
 
-    def _update(self, kf: KalmanFilter, matches: list[tuple[int, int]], detections: np.ndarray,
-                expected: np.ndarray) -> None:
-        """Eqs. (4)-(8) for the matched neighbours, then the adaptation of their W."""
-        tracks = np.array([t for t, _ in matches])
-        readings = np.array([d for _, d in matches])
-        H = np.zeros((2 * len(matches), 2 * len(self)))
-        for row, track in enumerate(tracks):
-            H[2 * row:2 * row + 2, 2 * track:2 * track + 2] = np.eye(2)
+    def _update(self, kf: KalmanFilter, tracks: np.ndarray, readings: np.ndarray,
+                detections: np.ndarray, expected: np.ndarray) -> None:
+        """Eqs. (4)-(8) for the matched neighbours (track ``tracks[i]`` read as detection
+        ``readings[i]``), then the adaptation of their W."""
+        matched = tracks.size
+        # Row pair (2i, 2i + 1) of H picks track tracks[i]'s state pair: a 2 x 2 identity block.
+        H = np.zeros((2 * matched, 2 * len(self)))
+        H[np.arange(2 * matched), (2 * tracks[:, None] + _PAIR).reshape(-1)] = 1.0
         kf.dim_z = H.shape[0]
         kf.update(detections[readings].reshape(-1, 1), R=_block_diagonal(expected[tracks]), H=H)
         self._misses[tracks] = 0
@@ -350,7 +380,7 @@ class BorderTracker:
             moved = float(inward @ translation)
             # The border does not move: only the robot's own motion blurs it. The small floor
             # lets a still robot average the wall down to millimetres, as for a still neighbour.
-            track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=np.eye(2), F=np.eye(2),
+            track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=_EYE2, F=_EYE2,
                              Q=np.diag([(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2,
                                         (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]))
         unmatched = list(range(len(self._tracks)))
