@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.core.law import Decision, Perception, inward_normal
-from swarm_robot.core.planar import apex, rotation
+from swarm_robot.core.planar import apex_xy, rotation
 
 # Lattice-index offsets of the six neighbours of a site, counter-clockwise from a1.
 NEIGHBOUR_OFFSETS = ((1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1))
@@ -67,6 +67,19 @@ _GRID_RADIUS = 3
 _GRID_LOOKUP = np.full((2 * _GRID_RADIUS + 3, 2 * _GRID_RADIUS + 3), -1, dtype=int)
 _GRID_LOOKUP[GRID_OFFSETS[:, 0] + _GRID_RADIUS + 1, GRID_OFFSETS[:, 1] + _GRID_RADIUS + 1] = \
     np.arange(len(GRID_OFFSETS))
+# The four corners of a lattice rhombus, as index offsets from its first.
+_RHOMBUS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]
+_ROTATE_60 = rotation(math.pi / 3.0)
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # np.triu_indices(m, 1), by m
+
+
+def _upper_pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair i < j of ``count`` items, row by row (np.nonzero's order on an upper
+    triangle); cached, as a robot sees the same few counts over and over."""
+    pairs = _PAIRS.get(count)
+    if pairs is None:
+        pairs = _PAIRS[count] = np.triu_indices(count, 1)
+    return pairs
 
 
 @dataclass(frozen=True)
@@ -213,7 +226,7 @@ class LatticeFit:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         base = np.floor(points @ self.inverse.T - self.offset).astype(int)
         # The nearest site is a corner of the lattice rhombus the point falls in.
-        corners = base[:, None, :] + np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]
+        corners = base[:, None, :] + _RHOMBUS
         positions = (corners + self.offset) @ self.basis.T
         gaps = positions - points[:, None, :]
         best = np.argmin(gaps[..., 0] ** 2 + gaps[..., 1] ** 2, axis=1)
@@ -227,6 +240,17 @@ def _circular_mean(values: np.ndarray, weights: np.ndarray, extra: complex = 0.0
     """
     total = np.sum(weights * np.exp(2j * np.pi * values)) + extra
     return float(np.angle(total) / (2.0 * np.pi)) if abs(total) > 1e-12 else 0.0
+
+
+def _circular_means(values: np.ndarray, weights: np.ndarray) -> list[float]:
+    """:func:`_circular_mean` of each column of ``values`` (m, 2), in one numpy pass.
+
+    Each column becomes a contiguous row, so the sum over it is the same pairwise sum, in the
+    same order, as the 1-D sum of one column alone: bit for bit the two separate means.
+    """
+    totals = np.sum(weights * np.exp(2j * np.pi * np.ascontiguousarray(values.T)), axis=1)
+    return [float(np.angle(total) / (2.0 * np.pi)) if abs(total) > 1e-12 else 0.0
+            for total in totals.tolist()]
 
 
 def _wrap_sixth(angle: float) -> float:
@@ -247,19 +271,26 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
         The fit, or None when there is nothing to fit: no bond and no border.
     """
     du = params.spacing
-    everyone = np.vstack((np.zeros((1, 2)), np.asarray(points, dtype=float).reshape(-1, 2)))
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    count = points.shape[0] + 1
+    everyone = np.zeros((count, 2))
+    everyone[1:] = points
     weights = np.exp(-np.sum(everyone ** 2, axis=1) / (2.0 * (params.fit_scale * du) ** 2))
-    gaps = everyone[None, :, :] - everyone[:, None, :]
-    lengths = np.hypot(gaps[..., 0], gaps[..., 1])
-    bonded = np.triu(np.abs(lengths - du) < params.bond_tolerance * du, 1)
+    # Only the pairs i < j, in np.nonzero's order of the upper triangle (the sums below add
+    # in this order), rather than every pair of the square and np.triu.
+    first, second = _upper_pairs(count)
+    gaps = everyone[second] - everyone[first]
+    lengths = np.hypot(gaps[:, 0], gaps[:, 1])
+    bonded = np.abs(lengths - du) < params.bond_tolerance * du
     # The robot's own bonds only when its neighbours have none among themselves: a robot off
-    # its site would otherwise tilt the lattice it is trying to join.
-    if np.any(bonded[1:]):
-        bonded[0] = False
-    first, second = np.nonzero(bonded)
+    # its site would otherwise tilt the lattice it is trying to join. The robot's own pairs
+    # are the first count - 1.
+    if np.any(bonded[count - 1:]):
+        bonded[:count - 1] = False
+    first, second = first[bonded], second[bonded]
     if first.size == 0 and not borders:
         return None
-    angles = np.arctan2(gaps[first, second, 1], gaps[first, second, 0])
+    angles = np.arctan2(gaps[bonded, 1], gaps[bonded, 0])
     pair_weights = weights[first] * weights[second]
     bond_total = float(pair_weights.sum())
     z = complex(np.sum(pair_weights * np.exp(6j * angles)))
@@ -285,15 +316,16 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
             # The same lattice (directions repeat every 60 degrees), a1 relabelled along it.
             theta, aligned = border.tangent - miss, border
     a1 = du * np.array([math.cos(theta), math.sin(theta)])
-    basis = np.column_stack((a1, rotation(math.pi / 3.0) @ a1))
+    basis = np.empty((2, 2))
+    basis[:, 0] = a1
+    basis[:, 1] = _ROTATE_60 @ a1
     inverse = np.linalg.inv(basis)
     # The offset comes from the neighbours only: were the robot to count itself (with the
     # largest weight), it would always find itself on a site, and two robots crowding one
     # site would each believe the site theirs.
     fractional = everyone[1:] @ inverse.T
     others = weights[1:]
-    offset = np.array([_circular_mean(fractional[:, 0], others),
-                       _circular_mean(fractional[:, 1], others)]) if others.size else np.zeros(2)
+    offset = np.array(_circular_means(fractional, others)) if others.size else np.zeros(2)
     if aligned is not None:
         # The border line is a row: its points share the second fractional coordinate. For a
         # robot of the first row the border alone sets it (its neighbours may be a whole row
@@ -350,23 +382,31 @@ def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
            params: LatticeParams) -> Survey:
     """Map the sites around the robot: occupants, borders, visibility and scores."""
     du = params.spacing
-    own = fit.nearest_index(np.zeros((1, 2)))[0]
+    # The own site (the robot is the origin) and the neighbours' in one call: the index of each
+    # point's site is its own, whatever else is in the call.
+    indices = fit.nearest_index(np.vstack((np.zeros((1, 2)), points)))
+    own = indices[0]
     positions = fit.sites(own + GRID_OFFSETS)
     count = len(GRID_OFFSETS)
     occupant = np.full(count, -1, dtype=int)
     slack = np.full(count, np.inf)
     if points.shape[0]:
-        relative = fit.nearest_index(points) - own + _GRID_RADIUS + 1
+        relative = indices[1:] - own + _GRID_RADIUS + 1
         inside = np.all((relative >= 0) & (relative < _GRID_LOOKUP.shape[0]), axis=1)
         rows = np.full(points.shape[0], -1, dtype=int)
         rows[inside] = _GRID_LOOKUP[relative[inside, 0], relative[inside, 1]]
         gaps = np.full(points.shape[0], np.inf)
         known = rows >= 0
         gaps[known] = np.hypot(*(points[known] - positions[rows[known]]).T)
-        # Nearest first, so that the last write on a site is its nearest robot.
-        for j in np.argsort(-gaps):
-            if gaps[j] < params.occupied_radius * du:
-                occupant[rows[j]], slack[rows[j]] = j, gaps[j]
+        # Nearest first, so that the last write on a site is its nearest robot. On lists:
+        # numpy's per-element indexing was most of this loop's time.
+        limit = params.occupied_radius * du
+        gap_list, row_list = gaps.tolist(), rows.tolist()
+        occupants, slacks = occupant.tolist(), slack.tolist()
+        for j in np.argsort(-gaps).tolist():
+            if gap_list[j] < limit:
+                occupants[row_list[j]], slacks[row_list[j]] = j, gap_list[j]
+        occupant, slack = np.array(occupants), np.array(slacks)
     border = np.full(count, -1, dtype=int)
     for b, line in enumerate(borders):
         border[(border < 0) & (line.height(positions) < params.site_clearance * du)] = b
@@ -408,30 +448,42 @@ def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[
     side (phi_interaction), and the target is their mean.
     """
     centre = sites.positions[site]
+    centre_x, centre_y = centre.tolist()
     ring: list[np.ndarray | None] = []
+    ring_xy: list[tuple[float, float]] = []  # the same points as floats, for apex_xy
     robots: list[int] = []
-    for k in GRID_NEIGHBOURS[site]:
+    occupant, border = sites.occupant, sites.border
+    for k in GRID_NEIGHBOURS[site].tolist():
         member, robot = None, -1
         if k >= 0:
-            robot = int(sites.occupant[k])
+            robot = int(occupant[k])
             if robot >= 0:
                 member = points[robot]
-            elif sites.border[k] >= 0:
-                member = borders[sites.border[k]].project(sites.positions[k])[0]
+            elif border[k] >= 0:
+                member = borders[border[k]].project(sites.positions[k])[0]
         ring.append(member)
+        ring_xy.append(None if member is None else tuple(member.tolist()))
         robots.append(robot)
     apexes, pairs, members = [], [], set()
     for k in range(6):
         a, b = ring[k], ring[(k + 1) % 6]
         if a is None or b is None:
             continue
-        point = apex(a, b, centre, params.spacing)
+        point = apex_xy(*ring_xy[k], *ring_xy[(k + 1) % 6], centre_x, centre_y,
+                        params.spacing)
         if point is not None:
             apexes.append(point)
             pairs.append((a, b))
             members.update(r for r in (robots[k], robots[(k + 1) % 6]) if r >= 0)
-    target = np.mean(apexes, axis=0) if apexes else centre
-    return Triangles(target, pairs, sorted(members))
+    if not apexes:
+        return Triangles(centre, pairs, sorted(members))
+    # np.mean(apexes, axis=0) as floats: the same sum, first to last, over the same count.
+    sum_x, sum_y = apexes[0]
+    for x, y in apexes[1:]:
+        sum_x += x
+        sum_y += y
+    return Triangles(np.array([sum_x / len(apexes), sum_y / len(apexes)]), pairs,
+                     sorted(members))
 
 
 class LatticeLaw:

@@ -41,6 +41,26 @@ def apex(a: np.ndarray, b: np.ndarray, side: np.ndarray, spacing: float) -> np.n
     return middle + height * normal
 
 
+def apex_xy(ax: float, ay: float, bx: float, by: float, sx: float, sy: float,
+            spacing: float) -> tuple[float, float] | None:
+    """:func:`apex` on plain floats (metres), the same operations in the same order.
+
+    The law calls it a few times per step on 2-vectors, where numpy's per-call cost was most
+    of the time; every operation is a float add, multiply, divide or square root either way,
+    so the result is bit for bit :func:`apex`'s.
+    """
+    base_x, base_y = bx - ax, by - ay
+    length = math.hypot(base_x, base_y)
+    if length < 1e-9 or length >= 2.0 * spacing:
+        return None
+    middle_x, middle_y = 0.5 * (ax + bx), 0.5 * (ay + by)
+    normal_x, normal_y = -base_y / length, base_x / length
+    if (sx - middle_x) * normal_x + (sy - middle_y) * normal_y < 0.0:
+        normal_x, normal_y = -normal_x, -normal_y
+    height = math.sqrt(spacing * spacing - 0.25 * length * length)
+    return middle_x + height * normal_x, middle_y + height * normal_y
+
+
 def project_on_line(point: np.ndarray, origin: np.ndarray, direction: float) -> np.ndarray:
     """Orthogonal projection of ``point`` on the line through ``origin`` at angle ``direction``."""
     unit = np.array([math.cos(direction), math.sin(direction)])
