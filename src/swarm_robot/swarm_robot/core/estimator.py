@@ -29,6 +29,7 @@ carried through ego-motion the same way and filtered by a 2-state Kalman filter.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -105,7 +106,15 @@ class EgoMotion:
         return math.hypot(self.dx, self.dy)
 
     def transform(self) -> tuple[np.ndarray, np.ndarray]:
-        """(F, offset) such that a static point p of the old frame is F @ p + offset now."""
+        """(F, offset) such that a static point p of the old frame is F @ p + offset now.
+
+        Computed once per motion (the law and the neighbour filter both ask); callers only
+        read the two arrays.
+        """
+        return self._transform
+
+    @functools.cached_property
+    def _transform(self) -> tuple[np.ndarray, np.ndarray]:
         F = rotation(-self.dtheta)
         return F, -F @ np.array([self.dx, self.dy])
 
