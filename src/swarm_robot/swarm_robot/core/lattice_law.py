@@ -248,9 +248,32 @@ def _circular_means(values: np.ndarray, weights: np.ndarray) -> list[float]:
     Each column becomes a contiguous row, so the sum over it is the same pairwise sum, in the
     same order, as the 1-D sum of one column alone: bit for bit the two separate means.
     """
-    totals = np.sum(weights * np.exp(2j * np.pi * np.ascontiguousarray(values.T)), axis=1)
-    return [float(np.angle(total) / (2.0 * np.pi)) if abs(total) > 1e-12 else 0.0
-            for total in totals.tolist()]
+    totals = np.add.reduce(weights * np.exp(2j * np.pi * np.ascontiguousarray(values.T)), axis=1)
+    return [float(np.arctan2(total.imag, total.real) / (2.0 * np.pi)) if abs(total) > 1e-12
+            else 0.0 for total in totals.tolist()]
+
+
+def _inverse_2x2(matrix: np.ndarray) -> np.ndarray:
+    """np.linalg.inv of a (2, 2) matrix, in the operations LAPACK's dgesv does for it.
+
+    LU with partial pivoting (rows swapped when the second pivot candidate is strictly
+    larger), the pivots applied as reciprocals, then forward and back substitution on the
+    identity's columns: bit for bit what numpy's inv returns here (``tests/test_lattice_law``
+    checks it on lattice bases and on random matrices), at a tenth of the cost of its
+    Python wrapper. The matrix must not be singular (a lattice basis never is).
+    """
+    a, b, c, d = matrix.ravel().tolist()
+    swapped = abs(c) > abs(a)
+    if swapped:
+        a, b, c, d = c, d, a, b
+    pivot = 1.0 / a
+    lower = c * pivot
+    last = 1.0 / (d - lower * b)
+    columns = []
+    for e0, e1 in ((0.0, 1.0), (1.0, 0.0)) if swapped else ((1.0, 0.0), (0.0, 1.0)):
+        x1 = (e1 - lower * e0) * last
+        columns.append(((e0 - b * x1) * pivot, x1))
+    return np.array([[columns[0][0], columns[1][0]], [columns[0][1], columns[1][1]]])
 
 
 def _wrap_sixth(angle: float) -> float:
@@ -275,7 +298,8 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     count = points.shape[0] + 1
     everyone = np.zeros((count, 2))
     everyone[1:] = points
-    weights = np.exp(-np.sum(everyone ** 2, axis=1) / (2.0 * (params.fit_scale * du) ** 2))
+    # np.add.reduce is what np.sum calls, without its Python wrapper.
+    weights = np.exp(-np.add.reduce(everyone ** 2, axis=1) / (2.0 * (params.fit_scale * du) ** 2))
     # Only the pairs i < j, in np.nonzero's order of the upper triangle (the sums below add
     # in this order), rather than every pair of the square and np.triu.
     first, second = _upper_pairs(count)
@@ -285,7 +309,7 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     # The robot's own bonds only when its neighbours have none among themselves: a robot off
     # its site would otherwise tilt the lattice it is trying to join. The robot's own pairs
     # are the first count - 1.
-    if np.any(bonded[count - 1:]):
+    if bonded[count - 1:].any():
         bonded[:count - 1] = False
     first, second = first[bonded], second[bonded]
     if first.size == 0 and not borders:
@@ -293,7 +317,7 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     angles = np.arctan2(gaps[bonded, 1], gaps[bonded, 0])
     pair_weights = weights[first] * weights[second]
     bond_total = float(pair_weights.sum())
-    z = complex(np.sum(pair_weights * np.exp(6j * angles)))
+    z = complex(np.add.reduce(pair_weights * np.exp(6j * angles)))
     # Every border in view pulls the lattice's directions toward its own, the nearer the more:
     # that is what aligns the rows above the first with the wall. Its weight is relative to
     # all the bonds seen, so that it dominates near the border.
@@ -302,7 +326,7 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
         weight = params.border_weight * math.exp(-(border.distance / (2.0 * du)) ** 2)
         z += weight * max(1.0, bond_total) * np.exp(6j * border.tangent)
         total += weight * max(1.0, bond_total)
-    theta = float(np.angle(z) / 6.0)
+    theta = float(np.arctan2(z.imag, z.real) / 6.0)  # np.angle(z), without its wrapper
     order = abs(z) / total if total > 0 else 0.0
     # Rows along the nearest border when it is (nearly) a lattice direction; exactly along it
     # for a robot of its first row, which the border alone places.
@@ -319,7 +343,7 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     basis = np.empty((2, 2))
     basis[:, 0] = a1
     basis[:, 1] = _ROTATE_60 @ a1
-    inverse = np.linalg.inv(basis)
+    inverse = _inverse_2x2(basis)
     # The offset comes from the neighbours only: were the robot to count itself (with the
     # largest weight), it would always find itself on a site, and two robots crowding one
     # site would each believe the site theirs.
@@ -388,11 +412,11 @@ def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
     own = indices[0]
     positions = fit.sites(own + GRID_OFFSETS)
     count = len(GRID_OFFSETS)
-    occupant = np.full(count, -1, dtype=int)
-    slack = np.full(count, np.inf)
+    # Built as lists (the loop below writes them element by element), then made arrays.
+    occupants, slacks = [-1] * count, [math.inf] * count
     if points.shape[0]:
         relative = indices[1:] - own + _GRID_RADIUS + 1
-        inside = np.all((relative >= 0) & (relative < _GRID_LOOKUP.shape[0]), axis=1)
+        inside = ((relative >= 0) & (relative < _GRID_LOOKUP.shape[0])).all(axis=1)
         rows = np.full(points.shape[0], -1, dtype=int)
         rows[inside] = _GRID_LOOKUP[relative[inside, 0], relative[inside, 1]]
         gaps = np.full(points.shape[0], np.inf)
@@ -402,17 +426,17 @@ def survey(fit: LatticeFit, points: np.ndarray, borders: list[BorderLine],
         # numpy's per-element indexing was most of this loop's time.
         limit = params.occupied_radius * du
         gap_list, row_list = gaps.tolist(), rows.tolist()
-        occupants, slacks = occupant.tolist(), slack.tolist()
         for j in np.argsort(-gaps).tolist():
             if gap_list[j] < limit:
                 occupants[row_list[j]], slacks[row_list[j]] = j, gap_list[j]
-        occupant, slack = np.array(occupants), np.array(slacks)
+    occupant, slack = np.array(occupants), np.array(slacks)
     border = np.full(count, -1, dtype=int)
     for b, line in enumerate(borders):
         border[(border < 0) & (line.height(positions) < params.site_clearance * du)] = b
     distances = np.hypot(positions[:, 0], positions[:, 1])
     visible = distances < (params.sensing_radius - params.occupied_radius) * du
-    held = np.append((occupant >= 0) | (border >= 0), False)  # index -1: outside the grid
+    held = np.zeros(count + 1, dtype=bool)  # index -1 (the last): outside the grid
+    np.logical_or(occupant >= 0, border >= 0, out=held[:-1])
     score = held[GRID_NEIGHBOURS].sum(axis=1)
     return Survey(own, positions, occupant, slack, border, distances, visible, score)
 
