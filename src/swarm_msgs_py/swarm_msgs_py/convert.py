@@ -177,7 +177,7 @@ def decode_pose_array(data: bytes, what: str = "PoseArray") -> PoseArrayData:
         raise MessageError(f"{what}: claims {count} poses but holds {len(body) - offset} bytes")
     poses = np.frombuffer(body, dtype="<f8", count=count * _POSE_FIELDS, offset=offset)
     poses = poses.reshape(count, _POSE_FIELDS).astype(float)
-    if not np.all(np.isfinite(poses)):
+    if not np.isfinite(poses).all():  # the method: np.all's Python wrapper cost more here
         raise MessageError(f"{what}: non-finite pose values")
     return PoseArrayData(stamp_ns, frame_id, poses[:, :3], poses[:, 3:])
 
