@@ -11,6 +11,7 @@ from shapely.geometry.polygon import orient
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.sensing import (
     NoiseModel,
+    PairList,
     _shuffle_within,
     border_readings,
     closer_than,
@@ -161,6 +162,82 @@ def test_closer_than_is_hypot_including_gaps_a_hair_either_side_of_the_radius() 
         np.testing.assert_array_equal(closer_than(gap_x, gap_y, odd), np.hypot(gap_x, gap_y) < odd)
 
 
+def test_the_pair_list_gives_what_pairs_within_gives_while_bodies_move_appear_and_vanish() -> None:
+    rng = np.random.default_rng(8)
+    robots = rng.uniform(0, 12, (300, 2))
+    static = rng.uniform(0, 12, (6, 2))
+    pair_list = PairList()
+    for step in range(60):
+        # Small moves (the candidates are kept) and, now and then, large ones (rebuilt).
+        robots = robots + rng.normal(0.0, 0.3 if step % 7 == 3 else 0.01, robots.shape)
+        if step == 20:
+            robots = np.delete(robots, 17, axis=0)  # a removal: every later row shifts
+        if step == 30:
+            static = np.vstack((static, robots[:2]))  # static bodies on top of robots
+        if step == 40:
+            robots = np.vstack((robots, rng.uniform(0, 12, (3, 2))))
+        bodies = np.vstack((robots, static))
+        mine = pair_list.pairs(robots.shape[0], bodies, 2.5)
+        expected = pairs_within(robots, bodies, 2.5)
+        np.testing.assert_array_equal(mine[0], expected[0])
+        np.testing.assert_array_equal(mine[1], expected[1])
+        assert mine[0].dtype == mine[1].dtype == np.intp
+    assert 5 < pair_list.rebuilds < 40  # kept across most small steps
+    # Gaps exactly at the radius and a body that jumps just past the skin.
+    grid = np.stack(np.meshgrid(np.arange(12) * 0.5, np.arange(9) * 0.5), -1).reshape(-1, 2)
+    for shift in (0.0, 0.2 * 2.5 / 2, 0.26, 1e-13):
+        moved = grid.copy()
+        moved[5] += shift
+        mine = pair_list.pairs(len(grid), moved, 2.5)
+        expected = pairs_within(moved, moved, 2.5)
+        np.testing.assert_array_equal(mine[0], expected[0])
+        np.testing.assert_array_equal(mine[1], expected[1])
+
+
+def _plain_sense_robots(poses, radius, noise, rng, static_xy):
+    """sense_robots as it was before the pair list, the chunks and the 32-bit shuffle: one
+    pass over all pairs from pairs_within, the shuffle by lexsort."""
+    bodies = np.vstack((poses[:, :2], static_xy))
+    observer, target = pairs_within(poses[:, :2], bodies, radius)
+    cos, sin = np.cos(poses[:, 2])[observer], np.sin(poses[:, 2])[observer]
+    gap_x = bodies[target, 0] - bodies[observer, 0]
+    gap_y = bodies[target, 1] - bodies[observer, 1]
+    x, y = cos * gap_x + sin * gap_y, cos * gap_y - sin * gap_x
+    draws = rng.standard_normal((observer.size, 2))
+    scale = np.maximum(noise.range_fraction * draws[:, 0] + 1.0, 0.0)
+    turn = noise.bearing * draws[:, 1]
+    x, y = x * scale, y * scale
+    noisy = np.column_stack((np.cos(turn) * x - np.sin(turn) * y,
+                             np.sin(turn) * x + np.cos(turn) * y))
+    noisy = noisy[np.lexsort((rng.random(observer.size), observer))]
+    return np.split(noisy, np.cumsum(np.bincount(observer, minlength=poses.shape[0]))[:-1])
+
+
+def test_sensing_over_steps_is_bit_for_bit_the_plain_version() -> None:
+    # Enough pairs for several chunks and the 32-bit shuffle, bodies moving (the pair list
+    # kept and rebuilt), static bodies: every reading equal, bit for bit, and the generator
+    # left in the same state.
+    layout = np.random.default_rng(12)
+    row, column = np.divmod(np.arange(1600), 40)
+    xy = np.column_stack((column + 0.5 * (row % 2), row * np.sqrt(3.0) / 2.0))
+    poses = np.column_stack((xy + layout.normal(0.0, 0.05, xy.shape),
+                             layout.uniform(-np.pi, np.pi, len(xy))))
+    static_xy = layout.uniform(0.0, 40.0, (5, 2))
+    noise = NoiseModel(0.10, 0.02)
+    mine, theirs = np.random.default_rng(13), np.random.default_rng(13)
+    pair_list = PairList()
+    for step in range(12):
+        poses[:, :2] += layout.normal(0.0, 0.2 if step == 6 else 0.02, (len(poses), 2))
+        fast = sense_robots(poses, 2.5, noise, mine, static_xy, pair_list=pair_list)
+        slow = _plain_sense_robots(poses, 2.5, noise, theirs, static_xy)
+        assert sum(len(piece) for piece in fast) > 16_000  # two chunks or more
+        for a, b in zip(fast, slow, strict=True):
+            assert a.shape == b.shape
+            assert a.tobytes() == b.tobytes()
+    assert 2 <= pair_list.rebuilds < 12
+    assert mine.random() == theirs.random()
+
+
 @pytest.mark.parametrize("top", [30, 2**20])
 def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
     # top = 2**20 leaves too few bits for the index: the other (stable argsort) path.
@@ -171,6 +248,9 @@ def test_the_shuffle_is_lexsort_by_observer_then_key(top: int) -> None:
     # Equal keys of one observer (a tie the integers cannot separate) fall back to lexsort.
     keys[10:14] = keys[10]
     observer[10:14] = observer[10]
+    np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
+    # Keys one unit in the last place apart: equal in their leading bits, unequal in full.
+    keys[1::2] = np.nextafter(keys[0::2], 1.0)
     np.testing.assert_array_equal(_shuffle_within(observer, keys), np.lexsort((keys, observer)))
     assert _shuffle_within(observer[:0], keys[:0]).size == 0
 
