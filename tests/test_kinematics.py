@@ -83,15 +83,21 @@ def test_discs_fit_is_the_exact_test_including_discs_touching_a_wall(radius: flo
     assert near[ROOM.distance_to_border(xy) < radius].all()  # a superset
 
 
+def _scattered_over(name: str, rng: np.random.Generator, count: int
+                    ) -> tuple[FreeSpace, np.ndarray]:
+    """A shipped scenario's free space and ``count`` random points (metres) over its bounds
+    grown by 1 m (inside, outside and on the border)."""
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    x0, y0, x1, y1 = scenario.free_space.bounds
+    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (count, 2))
+    return FreeSpace(scenario.free_space), xy
+
+
 @pytest.mark.parametrize("name", ["flat", "obstacle", "curved"])
 def test_the_border_band_is_a_superset_on_the_shipped_scenarios(name: str) -> None:
     # The band is a GEOS buffer (chords for arcs, a simplified input): on the scenarios' walls,
     # arcs and obstacles, every point within the distance is in it, and discs_fit is exact.
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
-    space = FreeSpace(scenario.free_space)
-    x0, y0, x1, y1 = scenario.free_space.bounds
-    rng = np.random.default_rng(10)
-    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (20_000, 2))
+    space, xy = _scattered_over(name, np.random.default_rng(10), 20_000)
     distance = space.distance_to_border(xy)
     for within in (0.1, 2.5):
         assert space.near_border(xy, within)[distance < within].all()
@@ -104,11 +110,8 @@ def test_the_grid_of_inside_cells_changes_no_answer(name: str) -> None:
     # Many points (the grid is used) at random and on the cells' edges and corners, where a
     # rounded cell index could put a point in its neighbour: the same booleans as testing
     # every point against the band and the clear region.
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
-    space = FreeSpace(scenario.free_space)
-    x0, y0, x1, y1 = scenario.free_space.bounds
     rng = np.random.default_rng(11)
-    xy = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (3000, 2))
+    space, xy = _scattered_over(name, rng, 3000)
     for within in (0.1, 2.5):
         space.near_border(xy, within)  # builds the cells
         cells = space._cells[within]

@@ -20,8 +20,8 @@ def require_within(xy: np.ndarray, radius: float, topic: str, slack: float = 2.0
 
     Noise can push a reading somewhat past the radius, hence ``slack`` (a factor on it).
     """
-    if xy.size and float(np.hypot(xy[:, 0], xy[:, 1]).max()) > slack * radius:
-        far = float(np.hypot(xy[:, 0], xy[:, 1]).max())
+    far = float(np.hypot(xy[:, 0], xy[:, 1]).max()) if xy.size else 0.0
+    if far > slack * radius:
         raise MessageError(f"{topic}: a point at {far:.2f} m, beyond {slack} x the sensing "
                            f"radius {radius:.2f} m")
     return xy

@@ -150,20 +150,13 @@ class NeighbourEstimate:
     hits: np.ndarray
 
 
-def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
-    """(k, 2, 2) blocks to a (2k, 2k) block-diagonal matrix."""
-    count = blocks.shape[0]
+def _block_diagonal(blocks: np.ndarray, count: int | None = None) -> np.ndarray:
+    """(k, 2, 2) blocks to a (2k, 2k) block-diagonal matrix; or one (2, 2) block repeated
+    ``count`` times (broadcast by the assignment, no (k, 2, 2) copy)."""
+    count = blocks.shape[0] if count is None else count
     full = np.zeros((2 * count, 2 * count))
     diagonal = np.arange(count)
     full.reshape(count, 2, count, 2)[diagonal, :, diagonal, :] = blocks
-    return full
-
-
-def _repeated_block_diagonal(block: np.ndarray, count: int) -> np.ndarray:
-    """(2, 2) ``block`` repeated ``count`` times down the diagonal of a (2k, 2k) matrix."""
-    full = np.zeros((2 * count, 2 * count))
-    diagonal = np.arange(count)
-    full.reshape(count, 2, count, 2)[diagonal, :, diagonal, :] = block
     return full
 
 
@@ -267,7 +260,7 @@ class NeighbourTracker:
         kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=self._identities[count],
                    # kron(I, F_one) and kron(diag(v), I2), built directly (np.kron was a
                    # tenth of a robot's step).
-                   F=_repeated_block_diagonal(F_one, count),
+                   F=_block_diagonal(F_one, count),
                    Q=np.diag(np.repeat(q * q + ego_sigma * ego_sigma, 2)))
         return kf
 
