@@ -258,7 +258,7 @@ def _inverse_2x2(matrix: np.ndarray) -> np.ndarray:
 
     LU with partial pivoting (rows swapped when the second pivot candidate is strictly
     larger), the pivots applied as reciprocals, then forward and back substitution on the
-    identity's columns: bit for bit what numpy's inv returns here (``tests/test_lattice_law``
+    identity's columns: bit for bit what numpy's inv returns here (``tests/test_hot_paths``
     checks it on lattice bases and on random matrices), at a tenth of the cost of its
     Python wrapper. The matrix must not be singular (a lattice basis never is).
     """
