@@ -72,6 +72,31 @@ def test_schedule_fails_once_converged_then_replaces_once_repaired() -> None:
     assert not schedule.active
 
 
+def test_schedule_waits_for_the_world_to_remove_the_failed_robots() -> None:
+    """Holes cannot be repaired before they exist: a slow kill must not start the repair clock."""
+    calls: list[tuple[str, int]] = []
+    schedule = FaultSchedule(3, 3, max_time=400.0, kill=lambda n: calls.append(("kill", n)),
+                             spawn=lambda n: calls.append(("spawn", n)), settle=10.0,
+                             fail_at=10.0)
+
+    def status(t: float, holes: int, alive: int) -> None:
+        schedule.update({"phase": "running", "sim_time": str(t), "within5": "0.9",
+                         "holes": str(holes), "robots_joined": str(alive),
+                         "robots_alive": str(alive)})
+
+    status(10.0, 0, 16)
+    assert calls == [("kill", 3)]
+    for t in range(11, 40):  # the doomed processes still answer: no hole, yet nothing to repair
+        status(t, 0, 16)
+    assert calls == [("kill", 3)] and not schedule.removed
+    status(40, 2, 14)  # one still there
+    assert not schedule.removed
+    for t in range(41, 60):
+        status(t, 2 if t < 45 else 0, 13)
+    assert schedule.removed and calls == [("kill", 3), ("spawn", 3)]
+    assert schedule.replaced_at == 55.0  # holes back to 0 at 45 s, held for 10 s
+
+
 def test_schedule_at_fixed_times_and_without_faults() -> None:
     calls: list[str] = []
     schedule = FaultSchedule(2, 0, 100.0, kill=lambda n: calls.append("kill"),

@@ -5,8 +5,9 @@ actions given by the orchestrator: ``kill(count)`` and ``spawn(count)``. Times a
 
 * fail once converged (within d_u +-5% at or above ``converged_share`` for ``settle`` s), or at
   ``fail_at``; as a fallback at half the run's time limit;
-* replace once repaired (holes back to their count before the failure, for ``settle`` s), or at
-  ``replace_at``; as a fallback 30% of the time limit after the failure;
+* replace once repaired (holes back to their count before the failure, for ``settle`` s, counted
+  only once the world reports the failed robots gone), or at ``replace_at``; as a fallback 30% of
+  the time limit after the failure;
 * done once re-converged after the replacement (or with nothing left to do).
 """
 
@@ -33,6 +34,8 @@ class FaultSchedule:
     failed_at: float | None = None
     replaced_at: float | None = None
     holes_before: int | None = None
+    alive_before: int | None = None
+    removed: bool = False  # the world's robot count has dropped by ``fail`` since the failure
     _since: float | None = None
     log: list[str] = field(default_factory=list)
 
@@ -61,11 +64,13 @@ class FaultSchedule:
         now = float(status.get("sim_time", 0.0))
         within5 = float(status.get("within5", 0.0))
         holes = int(float(status.get("holes", 0)))
+        alive = int(float(status.get("robots_alive", 0)))
         if self.phase == "waiting":
             converged = self._held(within5 >= self.converged_share, now)
             due = self.fail_at is not None and now >= self.fail_at
             if due or (self.fail_at is None and (converged or now >= 0.5 * self.max_time)):
                 self.holes_before = holes
+                self.alive_before = alive if "robots_alive" in status else None
                 self.failed_at = now
                 self._since = None
                 self.phase = "failed"
@@ -75,7 +80,12 @@ class FaultSchedule:
                     self.kill(self.fail)
         elif self.phase == "failed":
             assert self.failed_at is not None
-            repaired = self._held(holes <= (self.holes_before or 0), now)
+            # Until the world has removed them, the doomed robots still fill their sites: the
+            # holes they leave are not there yet, so "no more holes than before" means nothing.
+            if not self.removed and (self.alive_before is None
+                                     or alive <= self.alive_before - self.fail):
+                self.removed = True
+            repaired = self._held(self.removed and holes <= (self.holes_before or 0), now)
             due = self.replace_at is not None and now >= self.replace_at
             late = now >= self.failed_at + 0.3 * self.max_time
             if due or (self.replace_at is None and (repaired or late)):
@@ -90,7 +100,6 @@ class FaultSchedule:
                     self.phase = "done"
         elif self.phase == "replaced":
             joined = int(float(status.get("robots_joined", 0)))
-            alive = int(float(status.get("robots_alive", 0)))
             settled = joined >= alive and holes <= (self.holes_before or 0) and \
                 within5 >= self.converged_share
             if self._held(settled, now):
