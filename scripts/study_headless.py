@@ -55,8 +55,16 @@ def _value(text: str) -> object:
 
 
 def robot_overrides(items: list[str]) -> dict:
-    """``-r PARAM=VALUE`` items as RobotParams overrides."""
-    return {k: _value(v) for k, v in (item.split("=", 1) for item in items)}
+    """``-r PARAM=VALUE`` items as RobotParams overrides; ``-r lattice.move_gain=3`` sets a
+    law's setting (the robot node's parameter of that name)."""
+    overrides: dict = {}
+    for key, text in (item.split("=", 1) for item in items):
+        law, dot, setting = key.partition(".")
+        if dot:
+            overrides.setdefault(law, {})[setting] = _value(text)
+        else:
+            overrides[key] = _value(text)
+    return overrides
 
 
 def study_scenario(name: str, seed: int, robots: int = 0) -> Scenario:
@@ -143,7 +151,8 @@ def main() -> int:
     parser.add_argument("--still-window", type=int, default=200,
                         help="steps at the end over which motion is counted")
     parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
-                        help="RobotParams override, repeatable")
+                        help="RobotParams override, repeatable; lattice.<setting>=V for a "
+                             "law setting")
     parser.add_argument("--save", default="", help="prefix for final poses (.npy)")
     parser.add_argument("--json", default="", help="append per-seed results to this file")
     parser.add_argument("--quiet", action="store_true")

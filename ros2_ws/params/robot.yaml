@@ -18,3 +18,32 @@
     safety_distance: 0.4    # d_u
     seed: 0                 # set per robot by the orchestrator
     watchdog_timeout: 0.8   # wall s without readings before the robot stops itself; 0: off
+    # The default law's settings (core/lattice_law.py, LatticeParams: what each one means);
+    # lengths in d_u, angles in rad. Its spacing and sensing radius are the two above.
+    lattice:
+      bond_tolerance: 0.25          # two robots d_u (1 +- this) apart are a bond of the fit
+      fit_scale: 2.5                # Gaussian length of the fit's weights
+      border_weight: 1.0            # a border's pull on the fit, against all bonds seen
+      border_align: 0.2617993877991494  # 15 deg: a border this near a lattice direction sets it
+      front_snap: 1.3               # a first-row robot this near a border takes its line
+      site_clearance: 0.5           # a site nearer the border than this is the border's
+      occupied_radius: 0.45         # a robot this near a site occupies it
+      move_gain: 2                  # surface tension: move for this many more neighbours
+      reach: 2.1                    # sites this near are candidates for a voluntary move
+      claim_probability: 0.25       # per step, to start a surface-tension move
+      migrate_probability: 0.05     # per step, to step into an enclosed vacancy
+      migrate_cluster: 3            # largest enclosed hole (sites) that migration fills
+      claim_steps: 200              # a committed move not done in this many steps is dropped
+      reached: 0.15                 # a committed site this near is reached
+      rest_sigmas: 4.0              # start moving beyond this many sigmas of the target ...
+      rest_floor: 0.004             # ... but at least this far
+      rest_cap: 0.025               # ... and at most this far
+      stop_sigmas: 1.0              # stop within this many sigmas ...
+      stop_floor: 0.002             # ... at least
+      stop_cap: 0.008               # ... at most
+    # The paper's law (core/paper_law.py, PaperParams).
+    paper:
+      equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i
+      unit_range_tolerance: 0.05    # P_u: robots within d_u (1 + this)
+      sweep_width: 0.5235987755982988   # 30 deg: half-width of the 60-degree sweep test
+      energy_slack: 0.05            # repair abandoned when q_i rises this much

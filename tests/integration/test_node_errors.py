@@ -40,6 +40,8 @@ def env(tmp_path, domain_id) -> dict[str, str]:
      "robot: Trying to set parameter 'law' to '7' of type 'INTEGER', expecting type 'STRING'"),
     ("swarm_robot.robot_node", ["-r", "__ns:=/robot_0", "-p", "watchdog_timeout:=-2.0"],
      "robot: watchdog_timeout must be >= 0 s, got -2.0"),
+    ("swarm_robot.robot_node", ["-r", "__ns:=/robot_0", "-p", "lattice.move_gain:=0"],
+     "robot: lattice: move_gain must be >= 1, got 0"),
 ])
 def test_bad_parameters_are_one_line(tmp_path, env, module, args, expected) -> None:
     (tmp_path / "bad.yaml").write_text(BAD_SCENARIO)

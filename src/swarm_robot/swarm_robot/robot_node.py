@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 from swarm_msgs_py import convert, names, qos, spin, validate
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
-from swarm_robot.core.robot import LAWS, RobotCore, RobotParams
+from swarm_robot.core.robot import LAW_SETTINGS, LAWS, RobotCore, RobotParams, law_settings
 
 _DESCRIPTIONS = {
     "spacing": "desired lattice spacing d_u, m",
@@ -55,10 +55,24 @@ _WATCHDOG_DESCRIPTION = ("stop (publish a zero Twist) after this long without re
 
 
 def declare_robot_parameters(node: Node) -> RobotParams:
-    """Declare every RobotParams field as a ROS parameter and read them back, validated."""
-    values = {}
+    """Declare every RobotParams field as a ROS parameter and read them back, validated.
+
+    Each law's settings are parameters ``<law>.<setting>`` (``lattice.move_gain``), with the
+    law's defaults; see the law's settings class for what each means.
+    """
+    values: dict[str, object] = {}
     for field in dataclasses.fields(RobotParams):
         if not field.init:
+            continue
+        if field.name in LAW_SETTINGS:
+            block = {}
+            for name, default in law_settings(field.name).items():
+                descriptor = ParameterDescriptor(
+                    description=f"{field.name} law setting (core/{field.name}_law.py: "
+                                f"{LAW_SETTINGS[field.name].__name__}.{name})")
+                node.declare_parameter(f"{field.name}.{name}", default, descriptor)
+                block[name] = node.get_parameter(f"{field.name}.{name}").value
+            values[field.name] = block
             continue
         descriptor = ParameterDescriptor(description=_DESCRIPTIONS.get(field.name, ""))
         node.declare_parameter(field.name, field.default, descriptor)

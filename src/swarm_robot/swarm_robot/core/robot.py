@@ -9,7 +9,8 @@ ego-motion) and whatever state its law keeps.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -26,13 +27,25 @@ from swarm_robot.core.law import Decision, Perception
 from swarm_robot.core.paper_law import PaperLaw, PaperParams
 
 LAWS = ("lattice", "paper")
+# Each law's own settings: ROS parameters ``<law>.<setting>`` (ros2_ws/params/robot.yaml).
+LAW_SETTINGS = {"lattice": LatticeParams, "paper": PaperParams}
+# Settings a law takes from the robot's own parameters rather than its own block.
+_FROM_ROBOT = ("spacing", "sensing_radius")
+
+
+def law_settings(law: str) -> dict[str, object]:
+    """The defaults of the tunable settings of ``law`` (``LAW_SETTINGS``), by name."""
+    return {f.name: f.default for f in fields(LAW_SETTINGS[law]) if f.name not in _FROM_ROBOT}
 
 
 @dataclass(frozen=True)
 class RobotParams:
     """Everything a robot is configured with; the ROS parameters of the robot node map 1:1.
 
-    Lengths are metres, angles radians, speeds m/s and rad/s. ``spacing`` is d_u.
+    Lengths are metres, angles radians, speeds m/s and rad/s. ``spacing`` is d_u. ``lattice``
+    and ``paper`` override settings of the two laws (the fields of :class:`LatticeParams` and
+    :class:`PaperParams` but their spacing and sensing radius, which come from here): the ROS
+    parameters ``lattice.<setting>`` and ``paper.<setting>``.
     """
 
     spacing: float = 1.0
@@ -49,8 +62,12 @@ class RobotParams:
     dead_band: float = 0.002
     safety_distance: float = 0.4
     seed: int = 0
+    lattice: Mapping[str, object] = field(default_factory=dict)
+    paper: Mapping[str, object] = field(default_factory=dict)
     controller: ControllerParams = field(init=False, repr=False)
     estimator: EstimatorParams = field(init=False, repr=False)
+    lattice_settings: LatticeParams = field(init=False, repr=False)
+    paper_settings: PaperParams = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -60,6 +77,8 @@ class RobotParams:
         if self.sensing_radius <= self.spacing:
             raise ValueError(f"sensing_radius ({self.sensing_radius} m) must exceed spacing "
                              f"({self.spacing} m)")
+        for law, settings in LAW_SETTINGS.items():
+            object.__setattr__(self, f"{law}_settings", self._law_settings(law, settings))
         object.__setattr__(self, "controller", ControllerParams(
             max_speed=self.max_speed, max_turn_rate=self.max_turn_rate, gain=self.gain,
             turn_gain=self.turn_gain, dead_band=self.dead_band * self.spacing,
@@ -70,6 +89,24 @@ class RobotParams:
             sensing_radius=self.sensing_radius, process_noise_max=step_reach,
             process_noise_min=min(0.0005 * self.spacing, step_reach),
             adaptive=self.adaptive_filter, filtered=self.filtered))
+
+    def _law_settings(self, law: str, settings: type) -> object:
+        """``settings`` of ``law`` from its block of overrides (lengths in d_u where the law's
+        docstring says so), its spacing and sensing radius from the robot's own."""
+        overrides = dict(getattr(self, law))
+        known = law_settings(law)
+        unknown = sorted(set(overrides) - set(known))
+        if unknown:
+            raise ValueError(f"{law}: unknown setting(s) {', '.join(unknown)} "
+                             f"(known: {', '.join(known)})")
+        names = {f.name for f in fields(settings)}
+        derived: dict[str, float] = {"spacing": self.spacing}
+        if "sensing_radius" in names:
+            derived["sensing_radius"] = self.sensing_radius / self.spacing  # in d_u
+        try:
+            return settings(**derived, **overrides)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{law}: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -100,10 +137,9 @@ class RobotCore:
         self.neighbours = NeighbourTracker(params.estimator)
         self.border = BorderTracker(params.estimator)
         if params.law == "paper":
-            self.law = PaperLaw(PaperParams(spacing=params.spacing))
+            self.law = PaperLaw(params.paper_settings)
         else:
-            self.law = LatticeLaw(LatticeParams(spacing=params.spacing),
-                                  np.random.default_rng(params.seed))
+            self.law = LatticeLaw(params.lattice_settings, np.random.default_rng(params.seed))
         self._last_stamp_ns: int | None = None
         self._last_command = (0.0, 0.0)
 
