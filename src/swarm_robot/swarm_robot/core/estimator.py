@@ -45,7 +45,6 @@ _EGO_TURN_ERROR = 0.02  # sigma of the own rotation, fraction of the commanded o
 _BORDER_Q_DISTANCE = 0.002  # metres per step: border distance process noise of a still robot
 _BORDER_Q_ANGLE = 0.002  # radians per step: the same for the border's direction
 _FAR = 1e6
-_PAIR = np.array([0, 1])  # the two coordinates of a neighbour in the stacked state
 _EYE2 = np.eye(2)  # F and B of the border filter's predict, which only reads them
 _EYE2.flags.writeable = False
 
@@ -150,21 +149,61 @@ class NeighbourEstimate:
     hits: np.ndarray
 
 
-def _block_diagonal(blocks: np.ndarray, count: int | None = None) -> np.ndarray:
-    """(k, 2, 2) blocks to a (2k, 2k) block-diagonal matrix; or one (2, 2) block repeated
-    ``count`` times (broadcast by the assignment, no (k, 2, 2) copy)."""
-    count = blocks.shape[0] if count is None else count
-    full = np.zeros((2 * count, 2 * count))
-    diagonal = np.arange(count)
-    full.reshape(count, 2, count, 2)[diagonal, :, diagonal, :] = blocks
-    return full
+def _block_view(matrix: np.ndarray) -> np.ndarray:
+    """A writable (k, 2, 2) view of the diagonal 2 x 2 blocks of a C-contiguous (2k, 2k) matrix.
+
+    Element (2i + a, 2i + b) sits at flat offset i (4k + 2) + a 2k + b. Writing the blocks
+    through this view leaves everything off the blocks as it was (zero, in the buffers of
+    :class:`_Stacked`).
+    """
+    count = matrix.shape[0] // 2
+    item = matrix.itemsize
+    return np.lib.stride_tricks.as_strided(
+        matrix, shape=(count, 2, 2), strides=((4 * count + 2) * item, 2 * count * item, item))
 
 
 def _diagonal_blocks(matrix: np.ndarray) -> np.ndarray:
-    """The (k, 2, 2) diagonal blocks of a (2k, 2k) matrix."""
+    """The (k, 2, 2) diagonal blocks of a (2k, 2k) matrix: a read-only view, no copy."""
     count = matrix.shape[0] // 2
-    diagonal = np.arange(count)
-    return matrix.reshape(count, 2, count, 2)[diagonal, :, diagonal, :]
+    return matrix.reshape(count, 2, count, 2).diagonal(axis1=0, axis2=2).transpose(2, 0, 1)
+
+
+class _Stacked:
+    """The joint filter of one stacked size (``count`` neighbours) and the matrices it reads.
+
+    filterpy's predict and update replace the filter's x and P (never write into them) and
+    only read F, B, Q, R and H, so these are buffers kept from step to step: zero off the
+    diagonal blocks for good, the blocks rewritten in place each step (one assignment through
+    a block view instead of building a 2n x 2n matrix). Handing them to the filter as its
+    attributes rather than as arguments skips filterpy's ``isscalar`` checks of Q and R.
+    """
+
+    __slots__ = ("kf", "P", "P_blocks", "F_blocks", "Q_pairs", "eye", "pairs", "R")
+
+    def __init__(self, count: int) -> None:
+        size = 2 * count
+        kf = self.kf = KalmanFilter(dim_x=size, dim_z=2)
+        kf.F, kf.Q, self.P = np.zeros((size, size)), np.zeros((size, size)), np.zeros((size, size))
+        # The own motion's offset is the same for every neighbour: B stacks one 2 x 2 identity
+        # per neighbour and u is the offset itself (B u has exactly the entries of the offset
+        # tiled, as the 2n x 2n identity times the tiled offset had).
+        kf.B = np.tile(np.eye(2), (count, 1))
+        self.P_blocks, self.F_blocks = _block_view(self.P), _block_view(kf.F)
+        # The diagonal of Q as (n, 2): entry (i, a) is Q[2i + a, 2i + a].
+        item = kf.Q.itemsize
+        self.Q_pairs = np.lib.stride_tricks.as_strided(
+            kf.Q, shape=(count, 2), strides=((4 * count + 2) * item, (size + 1) * item))
+        self.eye = np.eye(size)  # H's rows are its rows
+        self.pairs = np.arange(size).reshape(count, 2)  # track i's two state indices
+        # R of the update by its number of matched tracks m: (2m x 2m buffer, its block view).
+        self.R: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def measurement_noise(self, matched: int) -> tuple[np.ndarray, np.ndarray]:
+        buffers = self.R.get(matched)
+        if buffers is None:
+            R = np.zeros((2 * matched, 2 * matched))
+            buffers = self.R[matched] = (R, _block_view(R))
+        return buffers
 
 
 class NeighbourTracker:
@@ -190,8 +229,7 @@ class NeighbourTracker:
         # (never write into them) and everything else they read (the identity _I, the inverse)
         # depends on the size only, so a fresh filter each step computed the same numbers and
         # its __init__ (six 2n x 2n allocations) was a seventh of the neighbour filter's cost.
-        self._filters: dict[int, KalmanFilter] = {}
-        self._identities: dict[int, np.ndarray] = {}  # B of the predict, read only
+        self._stacked: dict[int, _Stacked] = {}
 
     def __len__(self) -> int:
         return int(self._x.shape[0])
@@ -204,26 +242,34 @@ class NeighbourTracker:
             covariances = measurement_covariances(detections, params)
             sigmas = np.sqrt(0.5 * np.trace(covariances, axis1=1, axis2=2))
             return NeighbourEstimate(detections.copy(), sigmas, np.ones(len(detections), int))
-        unmatched_tracks = np.arange(len(self))
-        unmatched_detections = np.arange(len(detections))
+        new = None  # the detections that start tracks (None: all of them)
         if len(self):
             kf = self._predict(ego)
-            expected = measurement_covariances(kf.x.reshape(-1, 2), params)
-            tracks, readings, unmatched_tracks, unmatched_detections = self._associate(
-                kf, detections, expected)
+            predicted = kf.x.reshape(-1, 2)
+            expected = measurement_covariances(predicted, params)
+            tracks, readings = self._associate(predicted, _diagonal_blocks(kf.P), detections,
+                                               expected)
+            # A track read this step has missed none; every other has missed one more.
+            self._misses += 1
             if tracks.size:
                 self._update(kf, tracks, readings, detections, expected)
+                if readings.size < len(detections):
+                    unread = np.ones(len(detections), dtype=bool)
+                    unread[readings] = False
+                    new = np.flatnonzero(unread)
+                else:
+                    new = readings[:0]
             self._x = kf.x.reshape(-1, 2)
             self._P = _diagonal_blocks(kf.P)
-        self._misses[unmatched_tracks] += 1
         keep = (self._misses <= params.miss_limit) & (
             np.hypot(self._x[:, 0], self._x[:, 1]) < params.sensing_radius * 1.1)
         if not keep.all():  # most steps end no track: then the six copies are not needed
             self._x, self._P, self._q = self._x[keep], self._P[keep], self._q[keep]
             self._nis, self._misses = self._nis[keep], self._misses[keep]
             self._hits = self._hits[keep]
-        if unmatched_detections.size:
-            new = unmatched_detections
+        if new is None:
+            new = np.arange(len(detections))
+        if new.size:
             self._x = np.vstack((self._x, detections[new]))
             # A new estimate starts with its reading's own covariance (the only time R is taken
             # at the reading rather than at a prediction: there is none yet).
@@ -251,34 +297,33 @@ class NeighbourTracker:
         ego_sigma = (_EGO_TRANSLATION_ERROR * ego.translation
                      + _EGO_TURN_ERROR * abs(ego.dtheta) * ranges)
         q = self._q if self.params.adaptive else np.full(count, self.params.process_noise_max)
-        kf = self._filters.get(count)
-        if kf is None:
-            kf = self._filters[count] = KalmanFilter(dim_x=2 * count, dim_z=2)
-            self._identities[count] = np.eye(2 * count)
-        kf.x = self._x.reshape(-1, 1).copy()
-        kf.P = _block_diagonal(self._P)
-        kf.predict(u=np.tile(offset, count).reshape(-1, 1), B=self._identities[count],
-                   # kron(I, F_one) and kron(diag(v), I2), built directly (np.kron was a
-                   # tenth of a robot's step).
-                   F=_block_diagonal(F_one, count),
-                   Q=np.diag(np.repeat(q * q + ego_sigma * ego_sigma, 2)))
+        stacked = self._stacked.get(count)
+        if stacked is None:
+            stacked = self._stacked[count] = _Stacked(count)
+        # F = kron(I, F_one), P = the blocks, Q = diag(repeat(q^2 + ego_sigma^2, 2)): the same
+        # matrices as built afresh before, written into the kept buffers.
+        stacked.F_blocks[...] = F_one
+        stacked.P_blocks[...] = self._P
+        stacked.Q_pairs[...] = (q * q + ego_sigma * ego_sigma)[:, None]
+        kf = stacked.kf
+        kf.x = self._x.reshape(-1, 1)  # predict reads x and replaces it: no copy needed
+        kf.P = stacked.P  # predict replaces P too, so each step hands it the buffer again
+        kf.predict(u=offset.reshape(2, 1))
         return kf
 
-    def _associate(self, kf: KalmanFilter, detections: np.ndarray, expected: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Gated minimum-cost matching; ``expected`` are the tracks' measurement covariances.
+    def _associate(self, x: np.ndarray, P: np.ndarray, detections: np.ndarray,
+                   expected: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gated minimum-cost matching of the predicted tracks (means (n, 2), covariances
+        (n, 2, 2)) to the detections; ``expected`` are the tracks' measurement covariances.
 
-        Returns the matched tracks and their detections (rows, in track order), then the
-        unmatched tracks and the unmatched detections (ascending).
+        Returns the matched tracks and their detections (rows, in track order; the tracks
+        ascending).
         """
-        count = len(detections)
-        tracks = len(self)
-        if not count:
+        if not len(detections):
             none = np.zeros(0, dtype=int)
-            return none, none, np.arange(tracks), none
+            return none, none
         # Mahalanobis distance of every (track, detection) pair, 2x2 inverses in closed form.
-        x = kf.x.reshape(-1, 2)
-        S = (_diagonal_blocks(kf.P) + expected)[:, None, :, :]
+        S = (P + expected)[:, None, :, :]
         innovation = detections[None, :, :] - x[:, None, :]
         a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
         u, v = innovation[..., 0], innovation[..., 1]
@@ -286,24 +331,28 @@ class NeighbourTracker:
         cost = np.where(d2 < _GATE_CHI2, d2, _FAR)
         rows, columns = linear_sum_assignment(cost)
         gated = cost[rows, columns] < _FAR
-        rows, columns = rows[gated], columns[gated]
-        unmatched_rows = np.ones(tracks, dtype=bool)
-        unmatched_rows[rows] = False
-        unmatched_columns = np.ones(count, dtype=bool)
-        unmatched_columns[columns] = False
-        return (rows, columns, np.flatnonzero(unmatched_rows),
-                np.flatnonzero(unmatched_columns))
+        return rows[gated], columns[gated]
 
     def _update(self, kf: KalmanFilter, tracks: np.ndarray, readings: np.ndarray,
                 detections: np.ndarray, expected: np.ndarray) -> None:
         """Eqs. (4)-(8) for the matched neighbours (track ``tracks[i]`` read as detection
-        ``readings[i]``), then the adaptation of their W."""
+        ``readings[i]``; the tracks ascending), then the adaptation of their W."""
         matched = tracks.size
-        # Row pair (2i, 2i + 1) of H picks track tracks[i]'s state pair: a 2 x 2 identity block.
-        H = np.zeros((2 * matched, 2 * len(self)))
-        H[np.arange(2 * matched), (2 * tracks[:, None] + _PAIR).reshape(-1)] = 1.0
-        kf.dim_z = H.shape[0]
-        kf.update(detections[readings].reshape(-1, 1), R=_block_diagonal(expected[tracks]), H=H)
+        stacked = self._stacked[len(self)]
+        kf.R, R_blocks = stacked.measurement_noise(matched)
+        if matched == len(self):
+            # Every track read (the common step): the tracks are all of them, in order (they
+            # come ascending and distinct), H is the identity and R takes every block.
+            tracks = slice(None)
+            H = stacked.eye
+            R_blocks[...] = expected
+        else:
+            # Row pair (2i, 2i + 1) of H picks track tracks[i]'s state pair: a 2 x 2 identity
+            # block, i.e. those two rows of the identity.
+            H = stacked.eye[stacked.pairs[tracks].reshape(-1)]
+            R_blocks[...] = expected[tracks]
+        kf.dim_z = 2 * matched
+        kf.update(detections[readings].reshape(-1, 1), H=H)
         self._misses[tracks] = 0
         self._hits[tracks] += 1
         if not self.params.adaptive:
@@ -312,9 +361,9 @@ class NeighbourTracker:
         y = kf.y.reshape(-1, 2)
         SI = _diagonal_blocks(kf.SI)
         nis = np.einsum("ki,kij,kj->k", y, SI, y)
-        self._nis[tracks] = 0.85 * self._nis[tracks] + 0.15 * nis
-        grow = self._nis[tracks] > 3.0
-        shrink = self._nis[tracks] < 2.2
+        nis = self._nis[tracks] = 0.85 * self._nis[tracks] + 0.15 * nis
+        grow = nis > 3.0
+        shrink = nis < 2.2
         q = self._q[tracks]
         q = np.where(grow, np.minimum(self.params.process_noise_max, q * 1.5), q)
         q = np.where(shrink, np.maximum(self.params.process_noise_min, q * 0.93), q)
