@@ -423,6 +423,8 @@ class BorderTracker:
         params = self.params
         if not params.filtered:
             return BorderEstimate(feet.copy(), tangents.copy(), np.hypot(feet[:, 0], feet[:, 1]))
+        if not self._tracks and not feet.shape[0]:  # most robots: no border in view
+            return BorderEstimate(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
         translation = np.array([ego.dx, ego.dy])
         for track in self._tracks:
             distance, tangent = track.kf.x[0, 0], track.kf.x[1, 0]
@@ -431,14 +433,16 @@ class BorderTracker:
             moved = float(inward @ translation)
             # The border does not move: only the robot's own motion blurs it. The small floor
             # lets a still robot average the wall down to millimetres, as for a still neighbour.
-            track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=_EYE2, F=_EYE2,
-                             Q=np.diag([(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2,
-                                        (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]))
+            # Q handed as the filter's own (filterpy then skips its isscalar check); the same
+            # diagonal matrix np.diag built.
+            track.kf.Q = np.array([[(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2, 0.0],
+                                   [0.0, (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]])
+            track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=_EYE2, F=_EYE2)
         unmatched = list(range(len(self._tracks)))
         for foot, tangent in zip(feet, tangents):
             distance = math.hypot(foot[0], foot[1])
-            R = np.diag([(params.range_noise * max(distance, 0.05)) ** 2 + 1e-6,
-                         params.bearing_noise ** 2 + 1e-6])
+            R = np.array([[(params.range_noise * max(distance, 0.05)) ** 2 + 1e-6, 0.0],
+                          [0.0, params.bearing_noise ** 2 + 1e-6]])
             best, best_gap = None, 0.5 * params.sensing_radius
             for index in unmatched:
                 gap = float(np.hypot(*(self._tracks[index].foot() - foot)))
@@ -455,7 +459,8 @@ class BorderTracker:
             # Compare angles on the same branch before the linear update.
             predicted = track.kf.x[1, 0]
             z = np.array([[distance], [predicted + wrap(tangent - predicted)]])
-            track.kf.update(z, R=R)
+            track.kf.R = R  # as the filter's own: filterpy skips its isscalar check
+            track.kf.update(z)
             track.kf.x[1, 0] = wrap(track.kf.x[1, 0])
             track.misses = 0
         for index in unmatched:
