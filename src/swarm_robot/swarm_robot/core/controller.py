@@ -57,6 +57,8 @@ def avoid(motion: np.ndarray, neighbours: np.ndarray, safety_distance: float) ->
     if neighbours.shape[0] == 0:
         return motion
     distances = np.hypot(neighbours[:, 0], neighbours[:, 1])
+    if distances.min() >= safety_distance:  # the common case: nobody too close, nothing to do
+        return motion
     for index in np.argsort(distances):
         distance = distances[index]
         if distance >= safety_distance:
@@ -89,6 +91,8 @@ def guard_speed(u: float, dt: float, neighbours: np.ndarray, safety_distance: fl
     if u == 0.0 or neighbours.shape[0] == 0:
         return u
     distances = np.hypot(neighbours[:, 0], neighbours[:, 1])
+    if distances.min() >= safety_distance:  # nobody within it (NaN falls through, as before)
+        return u
     close = neighbours[distances < safety_distance]
     # Moving by s along x changes the squared distance to p by s^2 - 2 s p_x.
     step = u * dt
