@@ -169,13 +169,15 @@ class RobotNode(Node):
     def on_border(self, data: bytes) -> None:
         reading = self._read(data, names.BORDER)
         if reading is not None:
-            self._borders[reading.stamp_ns] = (reading.xy.copy(), reading.yaw)
+            # The decoded arrays are this reading's own (decode copies out of the message
+            # buffer), so they are kept as they are, without another copy.
+            self._borders[reading.stamp_ns] = (reading.xy, reading.yaw)
             self._try_step(reading.stamp_ns)
 
     def on_detections(self, data: bytes) -> None:
         reading = self._read(data, names.DETECTIONS)
         if reading is not None:
-            self._detections[reading.stamp_ns] = reading.xy.copy()
+            self._detections[reading.stamp_ns] = reading.xy
             self._try_step(reading.stamp_ns)
 
     def _try_step(self, stamp_ns: int) -> None:
@@ -201,8 +203,9 @@ class RobotNode(Node):
 
     def _prune(self) -> None:
         for pending in (self._borders, self._detections):
-            for stale in sorted(pending)[:-_PENDING_STEPS]:
-                del pending[stale]
+            if len(pending) > _PENDING_STEPS:  # rarely: no sort on every reading
+                for stale in sorted(pending)[:-_PENDING_STEPS]:
+                    del pending[stale]
 
 
 def main(argv: list[str] | None = None) -> int:
