@@ -211,10 +211,10 @@ class NeighbourTracker:
 
     Eq. (2) writes the state as p_i = [p_i,1 ... p_i,n]: the positions of all other robots seen
     by robot i, with identity transition and measurement matrices. This class keeps exactly that
-    (filterpy's ``KalmanFilter`` over the stacked state, rebuilt each step for the neighbours now
-    tracked) and, between steps, each neighbour's mean, covariance and process noise. Because F,
-    Q, H and R are block-diagonal, the neighbours' estimates stay independent; stacking them lets
-    one filter step serve them all.
+    (filterpy's ``KalmanFilter`` over the stacked state of the neighbours now tracked, one kept
+    per stacked size with its matrices, :class:`_Stacked`) and, between steps, each neighbour's
+    mean, covariance and process noise. Because F, Q, H and R are block-diagonal, the
+    neighbours' estimates stay independent; stacking them lets one filter step serve them all.
     """
 
     def __init__(self, params: EstimatorParams) -> None:
