@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from study_headless import robot_overrides  # scripts/ is on the path (conftest)
 
-from swarm_robot.core.robot import LAW_SETTINGS, RobotCore, RobotParams, law_settings
+from swarm_robot.core.robot import (
+    LAW_SETTINGS,
+    NODE_ONLY_PARAMETERS,
+    RobotCore,
+    RobotParams,
+    law_settings,
+)
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "scripts"))
-
-from study_headless import robot_overrides  # noqa: E402
-
 DEFAULTS = yaml.safe_load((REPO / "ros2_ws/params/robot.yaml").read_text())["/**"][
     "ros__parameters"]
-NODE_ONLY = {"watchdog_timeout"}  # the node's own, not the core's
+NODE_ONLY = set(NODE_ONLY_PARAMETERS)
 
 
 def test_the_defaults_file_is_the_core_s_defaults() -> None:

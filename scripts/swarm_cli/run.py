@@ -27,7 +27,7 @@ from swarm_cli.procs import ProcessSet, describe_exit
 from swarm_cli.schedule import FaultSchedule
 from swarm_cli.supervisor import Supervisor
 from swarm_msgs_py import dds, names
-from swarm_robot.core.robot import RobotParams
+from swarm_robot.core.robot import NODE_ONLY_PARAMETERS, RobotParams
 from swarm_world.core.scenario import Scenario, ScenarioError, Sensing, load_scenario
 from swarm_world.core.world import World
 
@@ -149,8 +149,7 @@ def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
                   max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate,
                   law=options.law, filtered=options.filtered)
     # Fail here, with the field's own message, rather than in 100 robot processes.
-    node_only = {"watchdog_timeout"}  # the node's own, not the core's
-    RobotParams(**{k: v for k, v in values.items() if k not in node_only})
+    RobotParams(**{k: v for k, v in values.items() if k not in NODE_ONLY_PARAMETERS})
     return values
 
 

@@ -242,9 +242,10 @@ class NeighbourTracker:
             covariances = measurement_covariances(detections, params)
             sigmas = np.sqrt(0.5 * np.trace(covariances, axis1=1, axis2=2))
             return NeighbourEstimate(detections.copy(), sigmas, np.ones(len(detections), int))
-        new = None  # the detections that start tracks (None: all of them)
+        new = np.arange(len(detections))  # the detections that start tracks
         if len(self):
-            kf = self._predict(ego)
+            stacked = self._predict(ego)
+            kf = stacked.kf
             predicted = kf.x.reshape(-1, 2)
             expected = measurement_covariances(predicted, params)
             tracks, readings = self._associate(predicted, _diagonal_blocks(kf.P), detections,
@@ -252,13 +253,13 @@ class NeighbourTracker:
             # A track read this step has missed none; every other has missed one more.
             self._misses += 1
             if tracks.size:
-                self._update(kf, tracks, readings, detections, expected)
-                if readings.size < len(detections):
+                self._update(stacked, tracks, readings, detections, expected)
+                if readings.size == len(detections):  # the common step: every one read
+                    new = new[:0]
+                else:
                     unread = np.ones(len(detections), dtype=bool)
                     unread[readings] = False
-                    new = np.flatnonzero(unread)
-                else:
-                    new = readings[:0]
+                    new = new[unread]
             self._x = kf.x.reshape(-1, 2)
             self._P = _diagonal_blocks(kf.P)
         keep = (self._misses <= params.miss_limit) & (
@@ -267,8 +268,6 @@ class NeighbourTracker:
             self._x, self._P, self._q = self._x[keep], self._P[keep], self._q[keep]
             self._nis, self._misses = self._nis[keep], self._misses[keep]
             self._hits = self._hits[keep]
-        if new is None:
-            new = np.arange(len(detections))
         if new.size:
             self._x = np.vstack((self._x, detections[new]))
             # A new estimate starts with its reading's own covariance (the only time R is taken
@@ -285,8 +284,9 @@ class NeighbourTracker:
         sigmas = np.sqrt(0.5 * (self._P[:, 0, 0] + self._P[:, 1, 1]))
         return NeighbourEstimate(self._x.copy(), sigmas, self._hits.copy())
 
-    def _predict(self, ego: EgoMotion) -> KalmanFilter:
-        """Eqs. (2)-(3), carried into the new body frame by the robot's own motion."""
+    def _predict(self, ego: EgoMotion) -> _Stacked:
+        """Eqs. (2)-(3), carried into the new body frame by the robot's own motion; returns
+        the stacked filter of this size, predicted (its ``kf``), for the update."""
         count = len(self)
         F_one, offset = ego.transform()
         # Own-motion uncertainty: the command may not be what happened (a blocked move). A turn
@@ -309,7 +309,7 @@ class NeighbourTracker:
         kf.x = self._x.reshape(-1, 1)  # predict reads x and replaces it: no copy needed
         kf.P = stacked.P  # predict replaces P too, so each step hands it the buffer again
         kf.predict(u=offset.reshape(2, 1))
-        return kf
+        return stacked
 
     def _associate(self, x: np.ndarray, P: np.ndarray, detections: np.ndarray,
                    expected: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -333,12 +333,12 @@ class NeighbourTracker:
         gated = cost[rows, columns] < _FAR
         return rows[gated], columns[gated]
 
-    def _update(self, kf: KalmanFilter, tracks: np.ndarray, readings: np.ndarray,
+    def _update(self, stacked: _Stacked, tracks: np.ndarray, readings: np.ndarray,
                 detections: np.ndarray, expected: np.ndarray) -> None:
         """Eqs. (4)-(8) for the matched neighbours (track ``tracks[i]`` read as detection
         ``readings[i]``; the tracks ascending), then the adaptation of their W."""
         matched = tracks.size
-        stacked = self._stacked[len(self)]
+        kf = stacked.kf
         kf.R, R_blocks = stacked.measurement_noise(matched)
         if matched == len(self):
             # Every track read (the common step): the tracks are all of them, in order (they

@@ -29,6 +29,8 @@ from swarm_robot.core.paper_law import PaperLaw, PaperParams
 LAWS = ("lattice", "paper")
 # Each law's own settings: ROS parameters ``<law>.<setting>`` (ros2_ws/params/robot.yaml).
 LAW_SETTINGS = {"lattice": LatticeParams, "paper": PaperParams}
+# Parameters of the robot node that are the node's own, not the core's (robot_node.py).
+NODE_ONLY_PARAMETERS = ("watchdog_timeout",)
 # Settings a law takes from the robot's own parameters rather than its own block.
 _FROM_ROBOT = ("spacing", "sensing_radius")
 
@@ -77,8 +79,8 @@ class RobotParams:
         if self.sensing_radius <= self.spacing:
             raise ValueError(f"sensing_radius ({self.sensing_radius} m) must exceed spacing "
                              f"({self.spacing} m)")
-        for law, settings in LAW_SETTINGS.items():
-            object.__setattr__(self, f"{law}_settings", self._law_settings(law, settings))
+        for law in LAW_SETTINGS:
+            object.__setattr__(self, f"{law}_settings", self._law_settings(law))
         object.__setattr__(self, "controller", ControllerParams(
             max_speed=self.max_speed, max_turn_rate=self.max_turn_rate, gain=self.gain,
             turn_gain=self.turn_gain, dead_band=self.dead_band * self.spacing,
@@ -90,18 +92,18 @@ class RobotParams:
             process_noise_min=min(0.0005 * self.spacing, step_reach),
             adaptive=self.adaptive_filter, filtered=self.filtered))
 
-    def _law_settings(self, law: str, settings: type) -> object:
-        """``settings`` of ``law`` from its block of overrides (lengths in d_u where the law's
+    def _law_settings(self, law: str) -> object:
+        """The settings of ``law`` from its block of overrides (lengths in d_u where the law's
         docstring says so), its spacing and sensing radius from the robot's own."""
+        settings = LAW_SETTINGS[law]
         overrides = dict(getattr(self, law))
         known = law_settings(law)
         unknown = sorted(set(overrides) - set(known))
         if unknown:
             raise ValueError(f"{law}: unknown setting(s) {', '.join(unknown)} "
                              f"(known: {', '.join(known)})")
-        names = {f.name for f in fields(settings)}
         derived: dict[str, float] = {"spacing": self.spacing}
-        if "sensing_radius" in names:
+        if "sensing_radius" in settings.__dataclass_fields__:
             derived["sensing_radius"] = self.sensing_radius / self.spacing  # in d_u
         try:
             return settings(**derived, **overrides)
