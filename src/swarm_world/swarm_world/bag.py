@@ -102,8 +102,28 @@ def _scalar(value: Any) -> str:
     return json.dumps(text)  # a JSON string is a valid YAML double-quoted scalar
 
 
+class _Unchanging(dict):
+    """A mapping that never changes once built, so its YAML is rendered once per depth.
+
+    metadata.yaml is rewritten every few seconds while recording, and most of it (each topic's
+    name, type, QoS and hash: ~20 lines a topic, 4 000 topics at 1 000 robots) never changes;
+    rendering it afresh took ~0.3 s of the world's interpreter each time.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._rendered: dict[int, list[str]] = {}
+
+    def lines(self, indent: int) -> list[str]:
+        if indent not in self._rendered:
+            self._rendered[indent] = _yaml_lines(dict(self), indent)
+        return self._rendered[indent]
+
+
 def _yaml_lines(value: Any, indent: int) -> list[str]:
     """Block YAML in yaml-cpp's layout (how rosbag2 writes it), ``indent`` spaces deep."""
+    if isinstance(value, _Unchanging):
+        return value.lines(indent)
     pad = " " * indent
     if isinstance(value, list):
         lines: list[str] = []
@@ -216,6 +236,13 @@ class TopicRecord:
     type_hash: str
     channel_id: int
     count: int = 0
+
+    @functools.cached_property
+    def metadata(self) -> _Unchanging:
+        """Its ``topic_metadata`` in metadata.yaml (everything but the count)."""
+        return _Unchanging(name=self.name, type=self.type_name, serialization_format="cdr",
+                           offered_qos_profiles=[self.qos.profile()],
+                           type_description_hash=self.type_hash)
 
 
 class BagWriter:
@@ -474,11 +501,7 @@ def bag_metadata(file_name: str, topics: list[TopicRecord], start_ns: int, end_n
         custom_data: string pairs; empty or None is written as rosbag2 writes an empty map.
     """
     duration = end_ns - start_ns if count else 0
-    entries = [{"topic_metadata": {"name": t.name, "type": t.type_name,
-                                   "serialization_format": "cdr",
-                                   "offered_qos_profiles": [t.qos.profile()],
-                                   "type_description_hash": t.type_hash},
-                "message_count": t.count} for t in topics]
+    entries = [{"topic_metadata": t.metadata, "message_count": t.count} for t in topics]
     return {"version": METADATA_VERSION, "storage_identifier": "mcap",
             "duration": {"nanoseconds": duration},
             "starting_time": {"nanoseconds_since_epoch": start_ns},
