@@ -643,6 +643,8 @@ class WorldNode(Node):
 
     def publish_status(self, publish: bool = True) -> None:
         now = self.now_wall()
+        # Once per link: four graph queries each, ~4 % of the world's time at 1 000 robots.
+        missing = [n for n, link in self.links.items() if not link.matched()]
         values: dict[str, object] = {
             "phase": self.phase,
             "step": self.world.step,
@@ -650,8 +652,8 @@ class WorldNode(Node):
             "steps_per_second": round(self.steps_per_second(), 2),
             "robots_alive": len(self.world.names),
             "robots_joined": len(self.joined),
-            "discovered": sum(1 for link in self.links.values() if link.matched()),
-            "missing": [n for n, link in self.links.items() if not link.matched()],
+            "discovered": len(self.links) - len(missing),
+            "missing": missing,
             "suspects": self.barrier.suspects,
             "unresponsive": [r for r in self.barrier.suspects if r not in self.answered],
             "late_answers": self.late_total,
