@@ -26,6 +26,7 @@ from swarm_msgs_py import convert, names, qos, spin, validate
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_robot.core.robot import LAW_SETTINGS, LAWS, RobotCore, RobotParams, law_settings
+from swarm_robot.core.watchdog import SilenceDeadline
 
 _DESCRIPTIONS = {
     "spacing": "desired lattice spacing d_u, m",
@@ -51,7 +52,8 @@ _PENDING_STEPS = 8
 # the law's cost grows with its size.
 _MOST_POSES = {names.DETECTIONS: 2000, names.BORDER: 256}
 _WATCHDOG_DESCRIPTION = ("stop (publish a zero Twist) after this long without readings from the "
-                         "world, wall s; 0 disables")
+                         "world, wall s, or 3 times the longest recent gap between readings if "
+                         "longer (a slow world is not a dead one); 0 disables")
 
 
 def declare_robot_parameters(node: Node) -> RobotParams:
@@ -132,6 +134,10 @@ class RobotNode(Node):
             # readings flow it never fires and costs the executor no wake-up (a 10 Hz poll was
             # ~4 wake-ups per step at 2.3 steps/s); it fires once, watchdog_timeout after the
             # last reading. Not started before the first reading (nothing to guard yet).
+            # The deadline follows the world's pace (core/watchdog.py): a packed swarm of 1 000
+            # steps every few seconds, and must not stop every robot on every step.
+            self._silence = SilenceDeadline(self.watchdog_timeout)
+            self._watchdog_period = self.watchdog_timeout
             self._watchdog_timer = self.create_timer(
                 self.watchdog_timeout, self._watchdog,
                 clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
@@ -173,6 +179,10 @@ class RobotNode(Node):
     def _heard_world(self) -> None:
         self._last_reading_wall = time.monotonic()
         if self._watchdog_timer is not None:
+            deadline = self._silence.heard(self._last_reading_wall)
+            if abs(deadline - self._watchdog_period) > 0.1 * self._watchdog_period:
+                self._watchdog_period = deadline
+                self._watchdog_timer.timer_period_ns = int(deadline * 1e9)
             # Re-arm the deadline (and restart a cancelled timer): measured on Jazzy's rclpy,
             # a reset from a callback adds no executor wake-up.
             self._watchdog_timer.reset()
@@ -223,7 +233,7 @@ class RobotNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return spin.run_nodes(lambda: [RobotNode()], "robot", argv)
+    return spin.run_nodes(lambda: [RobotNode()], "robot", argv, events_executor=True)
 
 
 if __name__ == "__main__":
