@@ -57,7 +57,8 @@ class EchoNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv)
+    # The same executor as the robot's: the floor measures the transport the robots have.
+    return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv, events_executor=True)
 
 
 if __name__ == "__main__":

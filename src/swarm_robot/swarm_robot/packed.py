@@ -5,9 +5,9 @@ machine can hold a thousand robots (a thousand rclpy processes would not fit in 
 24 GiB). Each robot is still its own node, in its own namespace (``/robot_<k>``), with its own
 parameters (its own ``seed``) and its own :class:`~swarm_robot.core.robot.RobotCore`, filters
 and watchdog; they share only the process, its rclpy context (one DDS participant) and one
-``SingleThreadedExecutor``. In lockstep a robot's answer depends only on its own readings and
-state, so a packed swarm makes the same trajectories as one of separate processes
-(``tests/integration/test_packed.py``).
+executor (rclpy's ``EventsExecutor``: :func:`swarm_msgs_py.spin.run_nodes` says why). In
+lockstep a robot's answer depends only on its own readings and state, so a packed swarm makes
+the same trajectories as one of separate processes (``tests/integration/test_packed.py``).
 
 Run as::
 
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     return spin.run_nodes(
         lambda: (node_class(namespace=names.robot_namespace(name), seed=seed,
                             start_parameter_services=False) for name, seed in args.robot),
-        "robots", ros_args)
+        "robots", ros_args, events_executor=True)
 
 
 if __name__ == "__main__":
