@@ -17,7 +17,7 @@
     dead_band: 0.002        # d_u
     safety_distance: 0.4    # d_u
     seed: 0                 # set per robot by the orchestrator
-    watchdog_timeout: 0.8   # wall s without readings before the robot stops itself; 0: off
+    watchdog_timeout: 0.8   # wall s without readings before the robot stops itself (or 3x the longest recent gap between readings, if longer); 0: off
     # The default law's settings (core/lattice_law.py, LatticeParams: what each one means);
     # lengths in d_u, angles in rad. Its spacing and sensing radius are the two above.
     lattice:

@@ -57,8 +57,7 @@ class EchoNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    # The same executor as the robot's: the floor measures the transport the robots have.
-    return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv, events_executor=True)
+    return spin.run_nodes(lambda: [EchoNode()], "echo robot", argv)
 
 
 if __name__ == "__main__":

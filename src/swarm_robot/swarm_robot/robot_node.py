@@ -233,7 +233,7 @@ class RobotNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return spin.run_nodes(lambda: [RobotNode()], "robot", argv, events_executor=True)
+    return spin.run_nodes(lambda: [RobotNode()], "robot", argv)
 
 
 if __name__ == "__main__":
