@@ -136,8 +136,9 @@ class RobotNode(Node):
             # last reading. Not started before the first reading (nothing to guard yet).
             # The deadline follows the world's pace (core/watchdog.py): a packed swarm of 1 000
             # steps every few seconds, and must not stop every robot on every step.
+            # The timer keeps its period (a check every watchdog_timeout of silence); the
+            # callback stops the robot only once the silence passes the deadline.
             self._silence = SilenceDeadline(self.watchdog_timeout)
-            self._watchdog_period = self.watchdog_timeout
             self._watchdog_timer = self.create_timer(
                 self.watchdog_timeout, self._watchdog,
                 clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
@@ -168,9 +169,11 @@ class RobotNode(Node):
         The timer fires only ``watchdog_timeout`` after the last good reading (every one
         re-arms it, and it is not started before the first), so firing is the silence itself.
         """
+        silent = time.monotonic() - self._last_reading_wall
+        if silent < 0.95 * self._silence.deadline:  # 5%: the timer and clock may differ a hair
+            return  # a slow world, not a dead one: look again in watchdog_timeout
         self._watchdog_timer.cancel()  # said once: the next reading re-arms it
         self._stopped_by_watchdog = True
-        silent = time.monotonic() - self._last_reading_wall
         self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
         self.get_logger().warning(
             f"no readings from the world for {silent:.1f} s (world gone or link cut): "
@@ -179,10 +182,7 @@ class RobotNode(Node):
     def _heard_world(self) -> None:
         self._last_reading_wall = time.monotonic()
         if self._watchdog_timer is not None:
-            deadline = self._silence.heard(self._last_reading_wall)
-            if abs(deadline - self._watchdog_period) > 0.1 * self._watchdog_period:
-                self._watchdog_period = deadline
-                self._watchdog_timer.timer_period_ns = int(deadline * 1e9)
+            self._silence.heard(self._last_reading_wall)
             # Re-arm the deadline (and restart a cancelled timer): measured on Jazzy's rclpy,
             # a reset from a callback adds no executor wake-up.
             self._watchdog_timer.reset()
