@@ -50,3 +50,13 @@ def test_one_long_silence_teaches_little():
 def test_bad_settings_are_refused(args):
     with pytest.raises(ValueError):
         SilenceDeadline(*args)
+
+
+def test_the_silence_passes_the_deadline_only_once_it_is_long_enough():
+    deadline = SilenceDeadline(0.8)
+    assert not deadline.passed(100.0)  # nothing heard yet: nothing to guard
+    feed(deadline, 0.0, 2.0, 10)  # a slow world: deadline ~6 s
+    last = 20.001
+    assert deadline.silence(last + 0.8) == pytest.approx(0.8)
+    assert not deadline.passed(last + 0.8)  # the timer's first tick: a slow step, not death
+    assert deadline.passed(last + deadline.deadline)

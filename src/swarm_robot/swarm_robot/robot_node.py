@@ -107,7 +107,6 @@ class RobotNode(Node):
         self.watchdog_timeout = float(self.get_parameter("watchdog_timeout").value)
         if self.watchdog_timeout < 0:
             raise ValueError(f"watchdog_timeout must be >= 0 s, got {self.watchdog_timeout}")
-        self._last_reading_wall: float | None = None  # monotonic s; None until the first
         self._stopped_by_watchdog = False
         self._warnings = RateLimit(1.0)  # per topic: a bad reading is warned once a second
         self.dropped = 0  # readings dropped as bad
@@ -166,12 +165,14 @@ class RobotNode(Node):
     def _watchdog(self) -> None:
         """Stop once readings stop: the world died, or this robot's link to it is cut.
 
-        The timer fires only ``watchdog_timeout`` after the last good reading (every one
-        re-arms it, and it is not started before the first), so firing is the silence itself.
+        The timer ticks every ``watchdog_timeout`` of silence (every good reading re-arms it,
+        and it is not started before the first); a tick stops the robot once the silence has
+        passed the pace-following deadline (core/watchdog.py), the first tick in a fast world.
         """
-        silent = time.monotonic() - self._last_reading_wall
-        if silent < 0.95 * self._silence.deadline:  # 5%: the timer and clock may differ a hair
+        now = time.monotonic()
+        if not self._silence.passed(now):
             return  # a slow world, not a dead one: look again in watchdog_timeout
+        silent = self._silence.silence(now)
         self._watchdog_timer.cancel()  # said once: the next reading re-arms it
         self._stopped_by_watchdog = True
         self.cmd_pub.publish(convert.encode_twist(0.0, 0.0))
@@ -180,9 +181,10 @@ class RobotNode(Node):
             f"stopping")
 
     def _heard_world(self) -> None:
-        self._last_reading_wall = time.monotonic()
         if self._watchdog_timer is not None:
-            self._silence.heard(self._last_reading_wall)
+            # Heard before the timer is re-armed: both are CLOCK_MONOTONIC, so the timer's
+            # first tick is never short of the floor deadline.
+            self._silence.heard(time.monotonic())
             # Re-arm the deadline (and restart a cancelled timer): measured on Jazzy's rclpy,
             # a reset from a callback adds no executor wake-up.
             self._watchdog_timer.reset()

@@ -40,3 +40,11 @@ class SilenceDeadline:
         self._last = now
         self.deadline = max(self.floor, self.factor * self._longest_gap)
         return self.deadline
+
+    def silence(self, now: float) -> float:
+        """How long nothing has been heard at ``now`` (monotonic s), s; 0 before any reading."""
+        return 0.0 if self._last is None else now - self._last
+
+    def passed(self, now: float) -> bool:
+        """Whether the silence at ``now`` (monotonic s) has reached the deadline."""
+        return self._last is not None and self.silence(now) >= self.deadline
