@@ -13,6 +13,7 @@ environment must come from ``swarm_msgs_py.dds``.
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
@@ -81,6 +82,9 @@ class WorldSettings:
         if self.markers_every < 1 or self.metrics_every < 1:
             raise ValueError("markers_every and metrics_every must be >= 1 step")
 
+
+# Wall s between refreshes of the unmatched links once stepping (WorldNode.unmatched_links).
+_UNMATCHED_REFRESH = 5.0
 
 _PARAMETERS = (
     ("scenario_file", "", "scenario YAML file (ros2_ws/scenarios/*.yaml)", None),
@@ -244,6 +248,8 @@ class WorldNode(Node):
         self._last_truth_xy: np.ndarray | None = None
         self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
+        self._unmatched: list[str] = []
+        self._unmatched_at = -math.inf
         self.timing = StepTiming()
 
         self.create_timer(self.settings.status_period, self.publish_status, clock=self.steady)
@@ -631,6 +637,7 @@ class WorldNode(Node):
             f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
         # The bag first: "finished" tells the orchestrator it may stop us. The bag still gets
         # the final status (with the whole run's step timing), recorded but not yet published.
+        self._unmatched_at = -math.inf  # the last word on who is matched is a fresh one
         self.publish_status(publish=False)
         self.close_bag()
         self.publish_status()
@@ -641,10 +648,19 @@ class WorldNode(Node):
             return 0.0
         return (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
 
+    def unmatched_links(self, now: float) -> list[str]:
+        """The robots whose links are not matched both ways. Four graph queries per link: at
+        1 000 robots and a status every 0.5 s, 5% of the world's time (py-spy), so once it is
+        stepping (when the orchestrator no longer reads it) the list is refreshed only every
+        ``_UNMATCHED_REFRESH`` wall s; during discovery, always."""
+        if self.phase == "discovery" or now - self._unmatched_at >= _UNMATCHED_REFRESH:
+            self._unmatched = [n for n, link in self.links.items() if not link.matched()]
+            self._unmatched_at = now
+        return self._unmatched
+
     def publish_status(self, publish: bool = True) -> None:
         now = self.now_wall()
-        # Once per link: four graph queries each, ~4 % of the world's time at 1 000 robots.
-        missing = [n for n, link in self.links.items() if not link.matched()]
+        missing = self.unmatched_links(now)
         values: dict[str, object] = {
             "phase": self.phase,
             "step": self.world.step,
