@@ -573,9 +573,9 @@ class WorldNode(Node):
         current = world.names
         if current != self.roster:
             self.roster = current
-            roster = messages.roster_message(world.stamp_ns, current)
+            roster = serialize_message(messages.roster_message(world.stamp_ns, current))
             self.roster_pub.publish(roster)
-            self.record(names.ROSTER_TOPIC, serialize_message(roster))
+            self.record(names.ROSTER_TOPIC, roster)
         poses = world.poses()
         truth = convert.encode_pose_array(world.stamp_ns, names.WORLD_FRAME, poses[:, :2],
                                           poses[:, 2])
@@ -587,8 +587,11 @@ class WorldNode(Node):
         markers = messages.swarm_markers(self.world.stamp_ns, self.world.names, poses[:, :2],
                                          poses[:, 2], self.scenario.body.radius,
                                          self.scenario.border_rings())
+        # Serialized once, for the topic and the bag alike: a message object handed to publish
+        # is serialized again inside rclpy (at 1 000 robots, 86 ms for the markers).
+        markers = serialize_message(markers)
         self.markers_pub.publish(markers)
-        self.record(names.MARKERS_TOPIC, serialize_message(markers))
+        self.record(names.MARKERS_TOPIC, markers)
 
     def update_metrics(self) -> None:
         values = self.world.metrics()
@@ -690,18 +693,19 @@ class WorldNode(Node):
         status = messages.status_message(self.world.stamp_ns, values,
                                          "ok" if not self.barrier.suspects else "warn",
                                          self.finish_reason or self.phase)
+        status = serialize_message(status)
         if publish:
             self.status_pub.publish(status)
-        self.record(names.STATUS_TOPIC, serialize_message(status))
+        self.record(names.STATUS_TOPIC, status)
 
     # -- failures, spawns ----------------------------------------------------------------
 
     def emit(self, events: list[messages.SwarmEvent]) -> None:
         if not events:
             return
-        array = messages.events_message(events)
+        array = serialize_message(messages.events_message(events))
         self.events_pub.publish(array)
-        self.record(names.EVENTS_TOPIC, serialize_message(array), events[0].stamp_ns)
+        self.record(names.EVENTS_TOPIC, array, events[0].stamp_ns)
 
     def fail_robot(self, robot: str, reason: str) -> None:
         if robot not in self.world.names:
