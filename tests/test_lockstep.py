@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from swarm_world.core.lockstep import StepBarrier, StepTiming
@@ -71,6 +72,46 @@ def test_awaits_and_reported_follow_the_open_step():
     assert barrier.answered("robot_0")
     barrier.forget("robot_0")
     assert not barrier.awaits("robot_0")
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_complete_is_every_robot_answered_or_suspect_whatever_the_order_of_events(seed):
+    """complete() keeps a count of the robots still owed; checked against its definition (all
+    of the open step's robots answered both ways, or suspect) after every event of random
+    steps: commands and reports (some stale, some repeated) in any order, deadlines that make
+    suspects, suspects answering again, robots forgotten."""
+    rng = np.random.default_rng(seed)
+    robots = [f"robot_{i}" for i in range(6)]
+    barrier = StepBarrier(deadline=1.0, failure_timeout=100.0)
+    answered: dict[str, set[str]] = {}
+
+    def defined() -> bool:
+        suspects = set(barrier.suspects)
+        return all(answered[r] == {"command", "report"} or r in suspects for r in answered)
+
+    for stamp in range(1, 61):
+        now = float(stamp)
+        waiting = [r for r in robots if rng.random() < 0.9]
+        barrier.open(stamp, waiting, now)
+        answered = {r: set() for r in waiting}
+        assert barrier.complete() == defined()
+        for _ in range(int(rng.integers(0, 16))):
+            robot = robots[int(rng.integers(len(robots)))]
+            event = rng.random()
+            if event < 0.4:
+                barrier.command(robot, now)
+                if robot in answered:
+                    answered[robot].add("command")
+            elif event < 0.8:
+                stale = rng.random() < 0.2
+                if barrier.report(robot, stamp - 1 if stale else stamp, now):
+                    answered[robot].add("report")
+            elif event < 0.9:
+                barrier.mark_late(now)
+            else:
+                barrier.forget(robot)
+                answered.pop(robot, None)
+            assert barrier.complete() == defined()
 
 
 def test_step_timing_leaves_out_the_warm_up_and_times_integration_to_integration() -> None:

@@ -38,6 +38,9 @@ class StepBarrier:
     _answers: dict[str, _Answer] = field(default_factory=dict)
     _suspects: dict[str, float] = field(default_factory=dict)  # robot -> when it went silent
     _heard: dict[str, float] = field(default_factory=dict)  # robot -> last answer time
+    # Robots of the open step that still owe an answer and are not suspects: complete() is
+    # asked after every report, and scanning every robot each time was O(N^2) a step.
+    _owed: set[str] = field(default_factory=set)
 
     def __post_init__(self) -> None:
         if self.deadline <= 0 or self.failure_timeout <= 0:
@@ -55,6 +58,7 @@ class StepBarrier:
         self.opened_at = now
         self._step_deadline = self.deadline if deadline is None else deadline
         self._answers = {robot: _Answer() for robot in robots}
+        self._owed = {robot for robot in robots if robot not in self._suspects}
         for robot in robots:
             self._heard.setdefault(robot, now)
 
@@ -63,6 +67,7 @@ class StepBarrier:
         self._answers.pop(robot, None)
         self._suspects.pop(robot, None)
         self._heard.pop(robot, None)
+        self._owed.discard(robot)
 
     def command(self, robot: str, now: float) -> bool:
         """A command arrived from ``robot``; False if it repeats one it sent for the open step
@@ -73,6 +78,8 @@ class StepBarrier:
             return True
         repeat = answer.command
         answer.command = True
+        if answer.report:
+            self._owed.discard(robot)
         return not repeat
 
     def report(self, robot: str, stamp_ns: int, now: float) -> bool:
@@ -83,6 +90,10 @@ class StepBarrier:
             return False
         answer.report = True
         self._suspects.pop(robot, None)
+        if answer.command:
+            self._owed.discard(robot)
+        else:
+            self._owed.add(robot)  # a suspect no more: its command is waited for again
         return True
 
     def awaits(self, robot: str) -> bool:
@@ -104,9 +115,8 @@ class StepBarrier:
                       if not (a.command and a.report) and r not in self._suspects)
 
     def complete(self) -> bool:
-        # Asked after every report: no list, no sort, stop at the first robot still owed.
-        return all((a.command and a.report) or r in self._suspects
-                   for r, a in self._answers.items())
+        """Every robot of the open step answered (a command and a report) or is a suspect."""
+        return not self._owed
 
     def expired(self, now: float) -> bool:
         return now - self.opened_at >= self._step_deadline
@@ -116,6 +126,7 @@ class StepBarrier:
         late = self.waiting_for()
         for robot in late:
             self._suspects[robot] = self._heard.get(robot, now)
+            self._owed.discard(robot)
         return late
 
     def failed(self, now: float) -> list[str]:
