@@ -10,7 +10,7 @@ from geometry_msgs.msg import Pose, PoseArray, Twist
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 
-from swarm_msgs_py import convert
+from swarm_msgs_py import convert, messages
 from swarm_msgs_py.errors import MessageError
 
 
@@ -91,3 +91,28 @@ def test_stamps() -> None:
     assert convert.stamp_to_ns(*convert.ns_to_stamp(987_654_321_123)) == 987_654_321_123
     with pytest.raises(ValueError):
         convert.ns_to_stamp(-1)
+
+
+def test_swarm_markers_with_kept_labels_are_the_markers_built_afresh() -> None:
+    """The world keeps the name labels from call to call: the message equals one built afresh
+    (field by field: serialized bytes may differ in CDR's padding bytes), positions and stamps
+    follow each call, and as robots come and go every label keeps a distinct id."""
+    rng = np.random.default_rng(0)
+    rings = [np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])]
+    kept: dict = {}
+    names = [f"robot_{i}" for i in range(5)]
+    for stamp_ns in (100, 200):
+        xy, yaw = rng.uniform(-3.0, 3.0, (5, 2)), rng.uniform(-3.0, 3.0, 5)
+        fresh = messages.swarm_markers(stamp_ns, names, xy, yaw, 0.1, rings)
+        reused = messages.swarm_markers(stamp_ns, names, xy, yaw, 0.1, rings, kept)
+        assert reused == fresh
+    # robot_1 leaves, robot_7 joins: its label is new, and no id is shared.
+    names = ["robot_0", "robot_2", "robot_3", "robot_4", "robot_7"]
+    xy = rng.uniform(-3.0, 3.0, (5, 2))
+    reused = messages.swarm_markers(300, names, xy, np.zeros(5), 0.1, rings, kept)
+    labels = [m for m in reused.markers if m.ns == "names"]
+    assert [m.text for m in labels] == names
+    assert len({m.id for m in labels}) == len(labels)
+    assert [(m.pose.position.x, m.pose.position.y) for m in labels] == [tuple(p) for p in
+                                                                       xy.tolist()]
+    assert all(m.header.stamp.nanosec == 300 for m in labels)

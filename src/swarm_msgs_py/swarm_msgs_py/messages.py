@@ -147,9 +147,22 @@ def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
     return ColorRGBA(r=r, g=g, b=b, a=a)
 
 
+def _label(name: str, marker_id: int) -> Marker:
+    label = Marker(ns="names", id=marker_id, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
+                   text=name)
+    label.header.frame_id = WORLD_FRAME
+    label.pose.position.z = 0.3
+    label.pose.orientation.w = 1.0
+    label.scale.z = 0.2
+    label.color = _color(0.1, 0.1, 0.1)
+    return label
+
+
 def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarray,
-                  robot_radius: float, rings: list[np.ndarray]) -> MarkerArray:
-    """Robots (flat discs with a heading line), and the borders as line strips, frame ``world``.
+                  robot_radius: float, rings: list[np.ndarray],
+                  labels: dict[str, Marker] | None = None) -> MarkerArray:
+    """Robots (flat discs with a heading line, a name label), and the borders as line strips,
+    frame ``world``.
 
     Args:
         stamp_ns: sim time, nanoseconds.
@@ -158,6 +171,10 @@ def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarr
         yaw: (n,) headings, radians.
         robot_radius: disc radius, metres.
         rings: closed border polylines (m_i, 2), metres: the wall first, then obstacles.
+        labels: the name labels by robot name, kept by the caller from call to call and
+            updated in place (a Marker costs tens of microseconds to build, and a swarm of
+            1 000 has 1 000 labels); a label keeps the id it was built with, so ids stay
+            distinct as robots come and go. None: built afresh (ids 1000 + index).
     """
     stamp = to_time(stamp_ns)
     markers = [Marker(action=Marker.DELETEALL, ns="robots", id=0)]
@@ -189,14 +206,13 @@ def swarm_markers(stamp_ns: int, names: list[str], xy: np.ndarray, yaw: np.ndarr
         strip.color = _color(0.2, 0.2, 0.2) if index == 0 else _color(0.7, 0.1, 0.1)
         strip.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in ring]
         markers.append(strip)
-    labels = [Marker(ns="names", id=1000 + i, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
-                     text=name) for i, name in enumerate(names)]
-    for label, (x, y) in zip(labels, np.asarray(xy)):
+    cache: dict[str, Marker] = {} if labels is None else labels
+    shown = []
+    for name, (x, y) in zip(names, np.asarray(xy).tolist()):
+        label = cache.get(name)
+        if label is None:
+            label = cache[name] = _label(name, 1000 + len(cache))
         label.header.stamp = stamp
-        label.header.frame_id = WORLD_FRAME
-        label.pose.position.x, label.pose.position.y = float(x), float(y)
-        label.pose.position.z = 0.3
-        label.pose.orientation.w = 1.0
-        label.scale.z = 0.2
-        label.color = _color(0.1, 0.1, 0.1)
-    return MarkerArray(markers=markers + labels)
+        label.pose.position.x, label.pose.position.y = x, y
+        shown.append(label)
+    return MarkerArray(markers=markers + shown)

@@ -249,6 +249,7 @@ class WorldNode(Node):
         self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
         self._unmatched: list[str] = []
+        self._labels: dict[str, object] = {}  # the markers' name labels, by robot
         self._unmatched_at = -math.inf
         self.timing = StepTiming()
 
@@ -586,7 +587,7 @@ class WorldNode(Node):
         poses = self.world.poses()
         markers = messages.swarm_markers(self.world.stamp_ns, self.world.names, poses[:, :2],
                                          poses[:, 2], self.scenario.body.radius,
-                                         self.scenario.border_rings())
+                                         self.scenario.border_rings(), self._labels)
         # Serialized once, for the topic and the bag alike: a message object handed to publish
         # is serialized again inside rclpy (at 1 000 robots, 86 ms for the markers).
         markers = serialize_message(markers)
