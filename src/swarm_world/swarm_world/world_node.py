@@ -34,7 +34,7 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String, UInt32
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_msgs_py import convert, messages, names, polling, qos
 from swarm_msgs_py.errors import MessageError
@@ -249,7 +249,7 @@ class WorldNode(Node):
         self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
         self._unmatched: list[str] = []
-        self._labels: dict[str, object] = {}  # the markers' name labels, by robot
+        self._labels: dict[str, Marker] = {}  # the markers' name labels, by robot
         self._unmatched_at = -math.inf
         self.timing = StepTiming()
 
@@ -641,7 +641,7 @@ class WorldNode(Node):
             f"{self.world.step}: within5 {self.last_metrics.get('within5', 0):.2f}")
         # The bag first: "finished" tells the orchestrator it may stop us. The bag still gets
         # the final status (with the whole run's step timing), recorded but not yet published.
-        self._unmatched_at = -math.inf  # the last word on who is matched is a fresh one
+        self.unmatched_links(self.now_wall(), fresh=True)  # the last word on it is a fresh one
         self.publish_status(publish=False)
         self.close_bag()
         self.publish_status()
@@ -652,12 +652,13 @@ class WorldNode(Node):
             return 0.0
         return (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
 
-    def unmatched_links(self, now: float) -> list[str]:
+    def unmatched_links(self, now: float, fresh: bool = False) -> list[str]:
         """The robots whose links are not matched both ways. Four graph queries per link: at
         1 000 robots and a status every 0.5 s, 5% of the world's time (py-spy), so once it is
         stepping (when the orchestrator no longer reads it) the list is refreshed only every
-        ``_UNMATCHED_REFRESH`` wall s; during discovery, always."""
-        if self.phase == "discovery" or now - self._unmatched_at >= _UNMATCHED_REFRESH:
+        ``_UNMATCHED_REFRESH`` wall s; during discovery, or when ``fresh``, always."""
+        if (fresh or self.phase == "discovery"
+                or now - self._unmatched_at >= _UNMATCHED_REFRESH):
             self._unmatched = [n for n, link in self.links.items() if not link.matched()]
             self._unmatched_at = now
         return self._unmatched
