@@ -6,6 +6,7 @@ the bag's own schema text) and the plain ``mcap`` reader; messages are serialize
 
 from __future__ import annotations
 
+import functools
 import io
 import os
 import sys
@@ -74,6 +75,13 @@ TOPICS = {
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", _diagnostics, [900_000_000]),
     "/swarm/markers": ("visualization_msgs/msg/MarkerArray", _markers, [5, 250_000_000]),
 }
+@functools.cache
+def _serialized(make, k: int) -> bytes:
+    """The bytes written for message ``k`` of a factory, serialized once: CDR's padding bytes
+    are not always zero, so two serializations of equal messages may differ in them."""
+    return serialize_message(make(k))
+
+
 LATCHED = QoSDescription(reliability="best_effort", durability="transient_local", depth=1)
 
 
@@ -83,7 +91,7 @@ def _write_bag(folder: Path, compression: str = "zstd") -> None:
             bag.add_topic(topic, type_name, LATCHED if topic == "/diagnostics" else None)
         for topic, (_, make, times) in TOPICS.items():
             for k, t in enumerate(times):
-                bag.write(topic, T0 + t, serialize_message(make(k)), publish_time_ns=T0 + t - 3)
+                bag.write(topic, T0 + t, _serialized(make, k), publish_time_ns=T0 + t - 3)
 
 
 def _all_log_times() -> list[int]:
@@ -251,8 +259,8 @@ def test_compressions_round_trip(tmp_path: Path, compression: str, chunk_codec: 
     with Reader(folder) as reader:
         assert reader.message_count == len(_all_log_times())
         raw = {(c.topic, t): data for c, t, data in reader.messages()}
-    assert raw[("/swarm/poses", T0 + 200_000_000)] == serialize_message(_pose_array(2))
-    assert raw[("/swarm/markers", T0 + 5)] == serialize_message(_markers(0))
+    assert raw[("/swarm/poses", T0 + 200_000_000)] == _serialized(_pose_array, 2)
+    assert raw[("/swarm/markers", T0 + 5)] == _serialized(_markers, 0)
 
 
 def test_pose_array_definition() -> None:
