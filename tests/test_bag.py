@@ -75,6 +75,8 @@ TOPICS = {
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", _diagnostics, [900_000_000]),
     "/swarm/markers": ("visualization_msgs/msg/MarkerArray", _markers, [5, 250_000_000]),
 }
+
+
 @functools.cache
 def _serialized(make, k: int) -> bytes:
     """The bytes written for message ``k`` of a factory, serialized once: CDR's padding bytes

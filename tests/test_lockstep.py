@@ -112,6 +112,9 @@ def test_complete_is_every_robot_answered_or_suspect_whatever_the_order_of_event
                 barrier.forget(robot)
                 answered.pop(robot, None)
             assert barrier.complete() == defined()
+            assert barrier.waiting_for() == sorted(
+                r for r in answered
+                if answered[r] != {"command", "report"} and r not in barrier.suspects)
 
 
 def test_step_timing_leaves_out_the_warm_up_and_times_integration_to_integration() -> None:

@@ -30,6 +30,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -307,6 +308,18 @@ class WorldNode(Node):
         if self.bag is not None:
             self.bag.write(topic, self.world.stamp_ns if stamp_ns is None else stamp_ns, data)
 
+    def publish_recorded(self, publisher: Publisher, topic: str, message: object,
+                         stamp_ns: int | None = None) -> None:
+        """Publish a message (or its serialized bytes) and record the same bytes on ``topic``.
+
+        A message object is serialized once, here: handed to ``publish`` as an object, rclpy
+        would serialize it a second time beside the bag's copy (86-115 ms for the markers of
+        1 000 robots).
+        """
+        data = message if isinstance(message, bytes) else serialize_message(message)
+        publisher.publish(data)
+        self.record(topic, data, stamp_ns)
+
     def bag_dropped(self) -> int:
         """Messages the bag dropped so far (queue full); logged once per increase."""
         if self.bag is not None and self.bag.dropped > self._bag_dropped:
@@ -394,9 +407,7 @@ class WorldNode(Node):
         # watchdog stop after a stall, an answer repeated for a resent step).
         self._step_opened_ns = time.time_ns()
         self._owed.clear()
-        clock = convert.encode_clock(stamp_ns)
-        self.clock_pub.publish(clock)
-        self.record(names.CLOCK_TOPIC, clock)
+        self.publish_recorded(self.clock_pub, names.CLOCK_TOPIC, convert.encode_clock(stamp_ns))
         readings = world.sense()
         self._step_messages = {}
         self._resent_at = 0.0
@@ -574,25 +585,19 @@ class WorldNode(Node):
         current = world.names
         if current != self.roster:
             self.roster = current
-            roster = serialize_message(messages.roster_message(world.stamp_ns, current))
-            self.roster_pub.publish(roster)
-            self.record(names.ROSTER_TOPIC, roster)
+            self.publish_recorded(self.roster_pub, names.ROSTER_TOPIC,
+                                  messages.roster_message(world.stamp_ns, current))
         poses = world.poses()
         truth = convert.encode_pose_array(world.stamp_ns, names.WORLD_FRAME, poses[:, :2],
                                           poses[:, 2])
-        self.truth_pub.publish(truth)
-        self.record(names.GROUND_TRUTH_TOPIC, truth)
+        self.publish_recorded(self.truth_pub, names.GROUND_TRUTH_TOPIC, truth)
 
     def publish_markers(self) -> None:
         poses = self.world.poses()
         markers = messages.swarm_markers(self.world.stamp_ns, self.world.names, poses[:, :2],
                                          poses[:, 2], self.scenario.body.radius,
                                          self.scenario.border_rings(), self._labels)
-        # Serialized once, for the topic and the bag alike: a message object handed to publish
-        # is serialized again inside rclpy (at 1 000 robots, 86 ms for the markers).
-        markers = serialize_message(markers)
-        self.markers_pub.publish(markers)
-        self.record(names.MARKERS_TOPIC, markers)
+        self.publish_recorded(self.markers_pub, names.MARKERS_TOPIC, markers)
 
     def update_metrics(self) -> None:
         values = self.world.metrics()
@@ -631,9 +636,8 @@ class WorldNode(Node):
         self.update_metrics()
         self.phase = "finished"
         # The final state, as a last step that nobody answers.
-        clock = convert.encode_clock(self.world.stamp_ns)
-        self.clock_pub.publish(clock)
-        self.record(names.CLOCK_TOPIC, clock)
+        self.publish_recorded(self.clock_pub, names.CLOCK_TOPIC,
+                              convert.encode_clock(self.world.stamp_ns))
         self.publish_truth()
         self.publish_markers()
         self.get_logger().info(
@@ -695,19 +699,18 @@ class WorldNode(Node):
         status = messages.status_message(self.world.stamp_ns, values,
                                          "ok" if not self.barrier.suspects else "warn",
                                          self.finish_reason or self.phase)
-        status = serialize_message(status)
         if publish:
-            self.status_pub.publish(status)
-        self.record(names.STATUS_TOPIC, status)
+            self.publish_recorded(self.status_pub, names.STATUS_TOPIC, status)
+        else:
+            self.record(names.STATUS_TOPIC, serialize_message(status))
 
     # -- failures, spawns ----------------------------------------------------------------
 
     def emit(self, events: list[messages.SwarmEvent]) -> None:
         if not events:
             return
-        array = serialize_message(messages.events_message(events))
-        self.events_pub.publish(array)
-        self.record(names.EVENTS_TOPIC, array, events[0].stamp_ns)
+        self.publish_recorded(self.events_pub, names.EVENTS_TOPIC,
+                              messages.events_message(events), events[0].stamp_ns)
 
     def fail_robot(self, robot: str, reason: str) -> None:
         if robot not in self.world.names:

@@ -111,8 +111,7 @@ class StepBarrier:
 
     def waiting_for(self) -> list[str]:
         """Robots the barrier still waits for (suspects are not waited for)."""
-        return sorted(r for r, a in self._answers.items()
-                      if not (a.command and a.report) and r not in self._suspects)
+        return sorted(self._owed)
 
     def complete(self) -> bool:
         """Every robot of the open step answered (a command and a report) or is a suspect."""
