@@ -32,9 +32,10 @@ def _positions(step: int) -> np.ndarray:
     return START + share * (FINAL - START)
 
 
-def write_run(folder: Path, neighbours: bool = True) -> Path:
+def write_run(folder: Path, neighbours: bool = True, gone_from: int | None = None) -> Path:
     """A run folder with run.json and bag/: roster, ground truth, clock and (optionally) every
-    robot's chosen neighbours (body frame = world axes, yaw 0) for STEPS steps."""
+    robot's chosen neighbours (body frame = world axes, yaw 0) for STEPS steps; from step
+    ``gone_from`` on, the ground truth holds no robot (all failed)."""
     folder.mkdir(parents=True)
     (folder / "run.json").write_text(json.dumps({"scenario_file": str(FLAT),
                                                  "robots": len(ROBOTS)}))
@@ -49,11 +50,14 @@ def write_run(folder: Path, neighbours: bool = True) -> Path:
         bag.write(names.ROSTER_TOPIC, 0, serialize_message(messages.roster_message(0, ROBOTS)))
         for step in range(STEPS):
             stamp = step * DT_NS
-            xy = _positions(step)
+            xy = _positions(step) if gone_from is None or step < gone_from else np.zeros((0, 2))
+            if step == gone_from:
+                bag.write(names.ROSTER_TOPIC, stamp,
+                          serialize_message(messages.roster_message(stamp, [])))
             bag.write(names.CLOCK_TOPIC, stamp, convert.encode_clock(stamp))
             bag.write(names.GROUND_TRUTH_TOPIC, stamp,
                       convert.encode_pose_array(stamp, names.WORLD_FRAME, xy, np.zeros(3)))
-            if not neighbours:
+            if not neighbours or len(xy) < len(ROBOTS):
                 continue
             for index, robot in enumerate(ROBOTS):
                 others = np.delete(xy, index, axis=0) - xy[index]
@@ -126,3 +130,15 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path, capsys) -> None:
     assert cli.main(["topics", "--run-dir", str(tmp_path)]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 3 and all(line.startswith("swarm ") for line in errors), errors
+
+
+def test_a_run_whose_robots_all_failed_still_gets_its_summary(tmp_path) -> None:
+    """Every robot removed before the end (a stalled host: all declared failed) left the
+    bench with a traceback in place of the run's summary."""
+    from swarm_world.core.scenario import load_scenario
+
+    run = write_run(tmp_path / "run", gone_from=20)
+    summary = analysis.summarize(run, load_scenario(FLAT), {"law": "lattice"})
+    assert summary["metrics"]["robots"] == 0 and summary["metrics"]["coordination_mean"] is None
+    assert json.loads((run / "summary.json").read_text())["law"] == "lattice"
+    assert (run / "final.png").stat().st_size > 0

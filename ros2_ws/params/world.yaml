@@ -21,3 +21,5 @@ world:
     converged_share: 0.95       # within d_u +-5% share that counts as converged
     settle_time: 10.0           # sim s converged and still before the run ends
     keep_failed_bodies: false   # failed robots stay as obstacles
+    quiet_start_cores: 0.5      # first step waits for the host below this many busy cores; 0: no wait
+    quiet_start_timeout: 30.0   # s: at most this long

@@ -86,6 +86,18 @@ def plot_configuration(path: Path, scenario: Scenario, xy: np.ndarray, title: st
         plt.close(fig)
 
 
+def final_title(scenario: Scenario, robots: int, final: dict) -> str:
+    """The final picture's title; a metric a swarm of this size has not (none of one robot's
+    neighbours, say, when every robot failed) reads as a dash."""
+    def shown(key: str) -> str:
+        value = final.get(key)
+        return "—" if value is None else f"{value:.2f}"
+
+    return (f"{scenario.name}: {robots} robots, t = {final['time']:.0f} s — "
+            f"within ±5% {shown('within5')}, ±1% {shown('within1')}, "
+            f"coordination {shown('coordination_mean')}, holes {final['holes']}")
+
+
 def summarize(run_dir: Path, scenario: Scenario, extra: dict, bag: Path | None = None) -> dict:
     """Write summary.json and final.png of a run folder (from ``bag``, by default its
     ``bag/``); returns the summary."""
@@ -109,10 +121,8 @@ def summarize(run_dir: Path, scenario: Scenario, extra: dict, bag: Path | None =
                             if k in last}
         summary["metrics"]["contacts"] = int(float(last.get("contacts", 0)))
     frame = measured["final_frame"]
-    title = (f"{scenario.name}: {len(frame.names)} robots, t = {final['time']:.0f} s — "
-             f"within ±5% {final['within5']:.2f}, ±1% {final['within1']:.2f}, "
-             f"coordination {final['coordination_mean']:.2f}, holes {final['holes']}")
-    plot_configuration(run_dir / "final.png", scenario, frame.xy, title)
+    plot_configuration(run_dir / "final.png", scenario, frame.xy,
+                       final_title(scenario, len(frame.names), final))
     figures = fault_figures(bag, scenario, run_dir)
     if figures is not None:
         summary["faults"] = {**summary.get("faults", {}), **figures}

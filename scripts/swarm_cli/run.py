@@ -228,6 +228,10 @@ def status_line(status: dict[str, str], expected: int) -> str:
     if phase == "discovery" or not status:
         return (f"discovering: {status.get('discovered', 0)}/{expected} robots matched, "
                 f"{status.get('wall_time', '0')} s")
+    if phase == "settling":
+        return (f"discovered {status.get('discovered', 0)}/{expected} robots; waiting for "
+                f"discovery traffic to die down (host at {status.get('host_busy_cores', '?')}"
+                f" busy cores), {status.get('wall_time', '0')} s")
     within5 = float(status.get("within5", 0.0))
     return (f"t = {float(status.get('sim_time', 0)):7.1f} s  step {status.get('step', 0):>6}  "
             f"{float(status.get('steps_per_second', 0)):5.1f} steps/s  robots "

@@ -14,6 +14,7 @@ environment must come from ``swarm_msgs_py.dds``.
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 import time
@@ -42,6 +43,7 @@ from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
 from swarm_world.core.lockstep import StepBarrier, StepTiming
+from swarm_world.core.quiet import HostQuiet, cpu_counters
 from swarm_world.core.scenario import ScenarioError, lattice_capacity, load_scenario
 from swarm_world.core.world import World
 from swarm_world.recorder import BagRecorder
@@ -70,6 +72,8 @@ class WorldSettings:
     converged_share: float
     settle_time: float
     keep_failed_bodies: bool
+    quiet_start_cores: float
+    quiet_start_timeout: float
 
     def __post_init__(self) -> None:
         if not self.scenario_file:
@@ -82,6 +86,8 @@ class WorldSettings:
             raise ValueError(f"converged_share must be in (0, 1], got {self.converged_share}")
         if self.markers_every < 1 or self.metrics_every < 1:
             raise ValueError("markers_every and metrics_every must be >= 1 step")
+        if self.quiet_start_cores < 0 or self.quiet_start_timeout < 0:
+            raise ValueError("quiet_start_cores and quiet_start_timeout must be >= 0")
 
 
 # Wall s between refreshes of the unmatched links once stepping (WorldNode.unmatched_links).
@@ -113,7 +119,23 @@ _PARAMETERS = (
     ("settle_time", 10.0, "converged must hold, and robots be still, this long, sim s",
      (0.0, 1e5)),
     ("keep_failed_bodies", False, "failed robots stay as static obstacles others detect", None),
+    ("quiet_start_cores", 0.5, "the first step waits for the host's busy cores to fall below "
+     "this (discovery traffic dying down); 0: do not wait", (0.0, 1024.0)),
+    ("quiet_start_timeout", 30.0, "wait at most this long for a quiet host, wall s",
+     (0.0, 3600.0)),
 )
+
+# Wall s between two reads of the host's CPU counters while the world waits to start.
+_QUIET_SAMPLE_PERIOD = 0.25
+_PROC_STAT = Path("/proc/stat")
+
+
+def _host_cpu_counters() -> tuple[int, int] | None:
+    """(busy, total) jiffies of the host, or None where there is no /proc/stat."""
+    try:
+        return cpu_counters(_PROC_STAT.read_text())
+    except OSError:
+        return None
 
 
 def _descriptor(description: str, bounds: tuple | None, default: object) -> ParameterDescriptor:
@@ -241,6 +263,8 @@ class WorldNode(Node):
         self.finish_reason = ""
         self.started_wall = time.monotonic()
         self.discovered_at: float | None = None
+        self.host = HostQuiet(os.cpu_count() or 1, max(self.settings.quiet_start_cores, 1e-9))
+        self._host_sampled_at = -math.inf
         self.first_step_wall: float | None = None
         self.last_metrics: dict = {}
         self.converged_since: float | None = None
@@ -349,14 +373,19 @@ class WorldNode(Node):
     def tick(self) -> None:
         """Fast wall-clock timer: discovery, deadlines, failures."""
         now = self.now_wall()
+        if self.phase in ("discovery", "settling"):
+            self.sample_host(now)
         if self.phase == "discovery":
             if all(link.matched() for link in self.links.values()):
                 self.joined = set(self.links)
                 self.discovered_at = now
-                self.phase = "running"
+                self.phase = "settling"
                 self.get_logger().info(f"all {len(self.links)} robots discovered after "
-                                       f"{now - self.started_wall:.1f} s; stepping")
-                self.begin_step()
+                                       f"{now - self.started_wall:.1f} s")
+            else:
+                return
+        if self.phase == "settling":
+            self.start_when_quiet(now)
             return
         if self.phase != "running":
             return
@@ -398,6 +427,32 @@ class WorldNode(Node):
             # A robot that never answered has not failed: it never got going (its side of the
             # connection never settled). It stays, stopped and unwaited-for, and is reported as
             # unresponsive so that the orchestrator restarts its process.
+
+    def sample_host(self, now: float) -> None:
+        """Read the host's CPU counters, a few times a second, while the world waits."""
+        if now - self._host_sampled_at < _QUIET_SAMPLE_PERIOD:
+            return
+        self._host_sampled_at = now
+        counters = _host_cpu_counters()
+        if counters is not None:
+            self.host.sample(now, *counters)
+
+    def start_when_quiet(self, now: float) -> None:
+        """Take the first step once the host is quiet (``core/quiet.py`` says why), or at once
+        if asked not to wait, or after ``quiet_start_timeout`` anyway."""
+        waited = now - (self.discovered_at or now)
+        busy = self.host.busy_cores()
+        if self.settings.quiet_start_cores > 0 and busy is not None and not self.host.quiet():
+            if waited < self.settings.quiet_start_timeout:
+                return
+            self.get_logger().warning(
+                f"the host is still busy ({busy:.2f} cores) {waited:.1f} s after discovery; "
+                f"stepping anyway")
+        else:
+            state = f"host at {busy:.2f} cores" if busy is not None else "host load unknown"
+            self.get_logger().info(f"{state} {waited:.1f} s after discovery; stepping")
+        self.phase = "running"
+        self.begin_step()
 
     def begin_step(self) -> None:
         """Publish the current step's clock, readings and ground truth; open the barrier."""
@@ -691,6 +746,8 @@ class WorldNode(Node):
             "finish_reason": self.finish_reason,
             "bag_dropped": self.bag_dropped(),
         }
+        if self.phase in ("discovery", "settling") and self.host.busy_cores() is not None:
+            values["host_busy_cores"] = round(self.host.busy_cores(), 2)
         values.update(self.timing.summary())
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):
