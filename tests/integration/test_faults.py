@@ -93,8 +93,10 @@ def test_a_dead_robot_costs_the_lockstep_at_most_one_deadline(fault_run) -> None
 
 def test_live_kill_and_spawn(tmp_path, domain_id) -> None:
     run_dir = tmp_path / "live"
+    # Sim time far beyond the test's life (it ends the swarm itself): 8 robots step at ~100
+    # steps/s on a fast machine, and a 120 s run ended before the spawn command was heard.
     swarm = subprocess.Popen(
-        [sys.executable, str(SWARM), "run", "--robots", "8", "--no-stop", "--max-time", "120",
+        [sys.executable, str(SWARM), "run", "--robots", "8", "--no-stop", "--max-time", "3600",
          "--run-dir", str(run_dir), "--domain-id", str(domain_id), "--quiet"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True)
