@@ -91,3 +91,24 @@ def test_border_line_filter() -> None:
                                 np.array([0.02 * rng.standard_normal()]), EgoMotion())
     assert estimate.distances[0] == pytest.approx(0.8, abs=0.03)
     np.testing.assert_allclose(estimate.feet[0], [0.0, -0.8], atol=0.04)
+
+
+def test_the_motion_estimate_tells_a_still_neighbour_from_a_moving_one() -> None:
+    """What the default law's growth reads as "still": the adaptive process noise of each
+    track, falling toward its floor for a neighbour that stands, staying up for one that
+    drifts 2 cm a step (a fluid robot's pace); None without an adaptive filter."""
+    rng = np.random.default_rng(3)
+    tracker = NeighbourTracker(PARAMS)
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.2, 0.0]])
+    for step in range(150):
+        poses[2, 0] = 0.3 * np.sin(step / 8.0)  # up to ~3.7 cm a step, back and forth
+        reading = sense_robots(poses, 2.5, NoiseModel(0.10, 0.02), rng)[0]
+        estimate = tracker.step(reading, EgoMotion())
+    standing = int(np.argmin(np.hypot(*(estimate.positions - (1.0, 0.0)).T)))
+    moving = 1 - standing
+    assert estimate.motion[standing] < 0.005 < estimate.motion[moving]
+    reading = sense_robots(poses, 2.5, NoiseModel(0.10, 0.02), rng)[0]
+    assert NeighbourTracker(EstimatorParams(filtered=False)).step(reading, EgoMotion()).motion \
+        is None
+    assert NeighbourTracker(EstimatorParams(adaptive=False)).step(reading, EgoMotion()).motion \
+        is None

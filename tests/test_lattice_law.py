@@ -311,3 +311,79 @@ def test_params_are_validated() -> None:
         law_module.LatticeParams(move_gain=0)
     with pytest.raises(ValueError, match="stop_floor"):
         law_module.LatticeParams(stop_floor=0.01, rest_floor=0.005)
+
+
+# -- growth from the border (LatticeParams.growth) ------------------------------------------
+
+def grown(points, motion, feet=(), tangents=()) -> Perception:
+    """A perception whose neighbours' filters put their own motion at ``motion`` (m/step)."""
+    seen = perception(points, feet, tangents)
+    count = len(seen.neighbours.positions)
+    estimate = NeighbourEstimate(seen.neighbours.positions, seen.neighbours.sigmas,
+                                 seen.neighbours.hits,
+                                 np.broadcast_to(np.asarray(motion, float), (count,)).copy())
+    return Perception(estimate, seen.border)
+
+
+STILL, MOVING = 0.002, 0.03  # m/step: below and above still_motion (0.005 d_u, d_u = 1 m)
+
+
+def test_growth_a_border_in_first_row_range_anchors_at_once() -> None:
+    robot = law(growth=True)
+    robot.decide(grown([(3.0, 0.0)], MOVING, feet=[(0.0, -1.0)], tangents=[0.0]))
+    assert robot._anchored
+
+
+def test_growth_two_still_neighbours_forming_a_triangle_anchor() -> None:
+    pair = [(1.0, 0.0), (0.5, SQRT3 / 2)]
+    moving = law(growth=True)
+    decision = moving.decide(grown(pair, MOVING))
+    assert not moving._anchored and decision.mode == "fluid"
+    apart = law(growth=True)  # still, but not adjacent to each other: no triangle
+    apart.decide(grown([(1.0, 0.0), (-1.0, 0.0)], STILL))
+    assert not apart._anchored
+    still = law(growth=True)
+    decision = still.decide(grown(pair, STILL))
+    assert still._anchored and decision.mode != "fluid"
+    still.decide(grown(pair, MOVING))
+    assert still._anchored, "anchoring is for good"
+
+
+def test_growth_a_fluid_robot_heads_for_the_free_apex_with_most_still_robots() -> None:
+    # Three still robots in a row 1.8 m off: every apex below the row has two of them round
+    # it, so the nearest one wins.
+    y = 1.8 - SQRT3 / 2
+    row = [(-0.5, 1.8), (0.5, 1.8), (1.5, 1.8)]
+    decision = law(growth=True).decide(grown(row, STILL))
+    assert decision.mode == "join" and decision.hold
+    assert decision.target == pytest.approx([0.0, y])
+    # A fourth still robot next to an apex gives that one three, and it wins, though further.
+    corner = [*row, (2.0, y)]
+    decision = law(growth=True).decide(grown(corner, STILL))
+    assert decision.target == pytest.approx([1.0, y])
+    # An apex with a robot on it (moving: not part of the crystal) is not a target.
+    taken = [*row, (0.0, y)]
+    decision = law(growth=True).decide(grown(taken, [STILL, STILL, STILL, MOVING]))
+    assert decision.mode == "join"
+    assert np.hypot(*(decision.target - np.array([0.0, y]))) > 0.4
+
+
+def test_growth_a_fluid_robot_with_no_still_robot_keeps_with_its_neighbours() -> None:
+    # Neighbours 0.8 m off on both sides of x: the springs' rest point is the origin, so
+    # the target is the drift alone, fluid_jitter long.
+    robot = law(growth=True, fluid_jitter=0.2)
+    decision = robot.decide(grown([(0.8, 0.0), (-0.8, 0.0)], MOVING))
+    assert decision.mode == "fluid"
+    assert np.hypot(*decision.target) == pytest.approx(0.2)
+    # One neighbour far off: close in on it (to d_u), plus the drift.
+    robot = law(growth=True, fluid_jitter=0.2)
+    decision = robot.decide(grown([(2.0, 0.0)], MOVING))
+    assert np.hypot(*(decision.target - np.array([1.0, 0.0]))) == pytest.approx(0.2)
+
+
+def test_growth_is_off_without_a_motion_estimate() -> None:
+    # Raw readings: nobody can be seen to be still, so the robot follows the plain law at
+    # once instead of staying fluid for ever.
+    robot = law(growth=True)
+    decision = robot.decide(perception([(1.0, 0.0), (0.5, SQRT3 / 2)]))
+    assert decision.mode not in ("fluid", "join")

@@ -1,7 +1,8 @@
 """Small versions (16 robots) of the three scenarios, both laws, in the ROS-free lockstep runner.
 
 The headless runner runs the very cores the nodes run (world and robot), with the scenario's
-noise (10% range, 0.02 rad bearing) and the filter on. 16 robots settle in ~800 steps; what the
+noise (10% range, 0.02 rad bearing) and the filter on. 16 robots settle in ~1600 steps (the
+default law grows its lattice from the wall; robots it has not reached wait as a fluid); what the
 size allows us to assert: one connected component, nobody outside free space, no contacts over
 the whole run, and for the default law no holes, no crowding at the end and the wall row at
 √3/2 d_u. The full-size figures are in docs/results.md.
@@ -19,7 +20,7 @@ from swarm_cli.run import resolve_scenario
 from swarm_world.core.scenario import load_scenario
 
 ROBOTS = 16
-STEPS = 800
+STEPS = 1600
 
 
 @cache

@@ -32,7 +32,7 @@
       reach: 2.1                    # sites this near are candidates for a voluntary move
       claim_probability: 0.25       # per step, to start a surface-tension move
       migrate_probability: 0.05     # per step, to step into an enclosed vacancy
-      migrate_cluster: 3            # largest enclosed hole (sites) that migration fills
+      migrate_cluster: 4            # largest enclosed hole (sites) that migration fills
       claim_steps: 200              # a committed move not done in this many steps is dropped
       reached: 0.15                 # a committed site this near is reached
       rest_sigmas: 4.0              # start moving beyond this many sigmas of the target ...
@@ -41,6 +41,10 @@
       stop_sigmas: 1.0              # stop within this many sigmas ...
       stop_floor: 0.002             # ... at least
       stop_cap: 0.008               # ... at most
+      growth: true                  # grow one crystal from the borders: fluid until anchored
+      still_motion: 0.005           # d_u/step: a neighbour filtered as moving less is still
+      fluid_jitter: 0.2             # d_u: a fluid robot's random drift
+      nucleation_steps: 300         # steps with no border and < 2 still robots in view: anchor anyway
     # The paper's law (core/paper_law.py, PaperParams).
     paper:
       equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i

@@ -142,11 +142,15 @@ class NeighbourEstimate:
         positions: (m, 2) metres.
         sigmas: (m,) one-sigma position uncertainty, metres (sqrt of half the trace of P).
         hits: (m,) how many readings each estimate has absorbed.
+        motion: (m,) the filter's current sigma of each neighbour's own motion per step
+            (its adaptive process noise W), metres; None when nothing estimates it (raw
+            readings, or a fixed W).
     """
 
     positions: np.ndarray
     sigmas: np.ndarray
     hits: np.ndarray
+    motion: np.ndarray | None = None
 
 
 def _block_view(matrix: np.ndarray) -> np.ndarray:
@@ -282,7 +286,8 @@ class NeighbourTracker:
     def estimate(self) -> NeighbourEstimate:
         """The current estimates (neighbours seen in the last ``miss_limit`` steps)."""
         sigmas = np.sqrt(0.5 * (self._P[:, 0, 0] + self._P[:, 1, 1]))
-        return NeighbourEstimate(self._x.copy(), sigmas, self._hits.copy())
+        motion = self._q.copy() if self.params.adaptive else None
+        return NeighbourEstimate(self._x.copy(), sigmas, self._hits.copy(), motion)
 
     def _predict(self, ego: EgoMotion) -> _Stacked:
         """Eqs. (2)-(3), carried into the new body frame by the robot's own motion; returns

@@ -3,6 +3,11 @@
 Each rule is named and argued in ``docs/algorithm_default_law.md``. In short, each step the
 robot, alone, in its own body frame (x forward, y left, metres, robot at the origin):
 
+0. **Grows the lattice from the border** (``growth``): it follows the rules below only once it
+   is anchored (a border in its first-row range, or two neighbours its filters see standing
+   still that form a triangle with it); until then it is fluid, and heads for the best free
+   apex of two still robots in view, or keeps with its neighbours, drifting, so that nobody
+   takes it for still. One crystal grows from the wall instead of a grain from every patch.
 1. **Fits the local lattice** to what it sees (:func:`fit_lattice`): the orientation from the
    6-fold average of the directions of all bonds (pairs about d_u apart) among the robots within
    SB, pulled toward the direction of every border in view; the offset from the circular mean of
@@ -112,6 +117,17 @@ class LatticeParams:
             ``stop_floor``, the larger).
         stop_floor: smallest stop threshold.
         stop_cap: largest stop threshold.
+        growth: grow one crystal from the borders (rule 0 of ``docs/algorithm.md``): a robot
+            follows the lattice rules only once anchored (a border in its first-row range, or
+            two still neighbours forming a triangle with it); until then it is fluid: it keeps
+            together with its neighbours, drifts so that it is never taken for still, and
+            heads for the best free triangle of still robots in view.
+        still_motion: a neighbour whose filter puts its own motion below this (d_u per step)
+            counts as still.
+        fluid_jitter: length of a fluid robot's random drift target, d_u.
+        nucleation_steps: a fluid robot that has seen neither a border nor two still robots
+            for this many steps anchors where it is (a swarm with no border in sight must start
+            somewhere).
     """
 
     spacing: float = 1.0
@@ -127,7 +143,7 @@ class LatticeParams:
     reach: float = 2.1
     claim_probability: float = 0.25
     migrate_probability: float = 0.05
-    migrate_cluster: int = 3
+    migrate_cluster: int = 4
     claim_steps: int = 200
     reached: float = 0.15
     rest_sigmas: float = 4.0
@@ -136,6 +152,10 @@ class LatticeParams:
     stop_sigmas: float = 1.0
     stop_floor: float = 0.002
     stop_cap: float = 0.008
+    growth: bool = True
+    still_motion: float = 0.005
+    fluid_jitter: float = 0.2
+    nucleation_steps: int = 300
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
@@ -525,17 +545,33 @@ class LatticeLaw:
         self._claim: np.ndarray | None = None  # body-frame position of a committed site
         self._claim_age = 0
         self._resting = False
+        self._anchored = False
+        self._lonely = 0  # steps fluid with neither a border nor two still robots in view
+        # Direction of a fluid robot's drift, radians, body frame (turned with the robot, so
+        # that it stays one direction in the world).
+        self._drift = 0.0
 
     def carry(self, transform: tuple[np.ndarray, np.ndarray]) -> None:
         """Move the committed site into the new body frame (F @ p + offset)."""
         if self._claim is not None:
             F, offset = transform
             self._claim = F @ self._claim + offset
+        if self.params.growth and not self._anchored:  # fluid: keep the drift's direction
+            F = transform[0]
+            self._drift += math.atan2(F[1, 0], F[0, 0])
 
     def decide(self, perception: Perception) -> Decision:
         params = self.params
         points = perception.neighbours.positions
         borders = border_lines(perception, params)
+        motion = perception.neighbours.motion
+        # Without an estimate of the neighbours' motion (raw readings) nobody can be seen to
+        # be still, and a robot would stay fluid for ever: the law is then the plain one.
+        if params.growth and not self._anchored and motion is not None:
+            still = motion < params.still_motion * params.spacing
+            self._anchored = self._anchors(points, still, borders)
+            if not self._anchored:
+                return self._flow(points, still, borders)
         fit = fit_lattice(points, borders, params)
         if fit is None:
             self._resting = False
@@ -550,6 +586,85 @@ class LatticeLaw:
             self._resting = False
             return Decision(triangles.target, s1, s2, mode, hold=True)
         return self._settle(triangles, perception.neighbours.sigmas)
+
+    def _anchors(self, points: np.ndarray, still_mask: np.ndarray,
+                 borders: list[BorderLine]) -> bool:
+        """A border in first-row range, or two still neighbours within 1.2 d_u of the robot
+        and of each other (a triangle of the lattice already grown), or ``nucleation_steps``
+        alone (neither a border nor two still robots in view)."""
+        du = self.params.spacing
+        if any(line.distance < self.params.front_snap * du for line in borders):
+            return True
+        # One still robot is no lattice to join yet (a nucleus of one cannot be grown on).
+        self._lonely = 0 if borders or np.count_nonzero(still_mask) >= 2 else self._lonely + 1
+        if self._lonely >= self.params.nucleation_steps:
+            return True
+        still = points[still_mask & (np.hypot(points[:, 0], points[:, 1]) < 1.2 * du)]
+        if still.shape[0] < 2:
+            return False
+        gaps = np.hypot(*(still[:, None, :] - still[None, :, :]).transpose(2, 0, 1))
+        return bool(np.any(np.triu(gaps < 1.2 * du, 1)))
+
+    def _flow(self, points: np.ndarray, still_mask: np.ndarray,
+              borders: list[BorderLine]) -> Decision:
+        """A fluid robot: to the best free apex of two still robots in view if there is one,
+        else with its neighbours (the mean of the points at d_u from each within 1.3 d_u),
+        plus a slowly turning random drift."""
+        params = self.params
+        du = params.spacing
+        join = self._join(points, still_mask, borders)
+        if join is not None:
+            return Decision(join, None, None, "join", hold=True)
+        if self.rng.random() < 0.1:
+            self._drift = float(self.rng.uniform(-math.pi, math.pi))
+        drift = params.fluid_jitter * du * np.array([math.cos(self._drift),
+                                                      math.sin(self._drift)])
+        if points.shape[0] == 0:
+            return Decision(drift, None, None, "fluid")
+        distances = np.hypot(points[:, 0], points[:, 1])
+        near = distances < 1.3 * du
+        if not near.any():
+            nearest = int(np.argmin(distances))
+            toward = points[nearest] * (1.0 - du / distances[nearest])
+            return Decision(toward + drift, points[nearest], None, "fluid")
+        rest = points[near] * (1.0 - du / np.maximum(distances[near], 1e-6))[:, None]
+        return Decision(rest.mean(axis=0) + drift, None, None, "fluid")
+
+    def _join(self, points: np.ndarray, still_mask: np.ndarray,
+              borders: list[BorderLine]) -> np.ndarray | None:
+        """The free apex (at d_u from two still robots 0.8-1.2 d_u apart) with the most still
+        robots round it, the nearest among equals; None if there is none in view."""
+        params = self.params
+        du = params.spacing
+        still = points[still_mask]
+        if still.shape[0] < 2:
+            return None
+        i, j = np.triu_indices(still.shape[0], 1)
+        base = still[j] - still[i]
+        length = np.hypot(base[:, 0], base[:, 1])
+        pair = (length > 0.8 * du) & (length < 1.2 * du)
+        if not pair.any():
+            return None
+        i, j, base, length = i[pair], j[pair], base[pair], length[pair]
+        middle = 0.5 * (still[i] + still[j])
+        normal = np.column_stack((-base[:, 1], base[:, 0])) / length[:, None]
+        height = np.sqrt(du * du - 0.25 * length * length)[:, None]
+        apexes = np.vstack((middle + height * normal, middle - height * normal))
+        clear = np.ones(apexes.shape[0], dtype=bool)
+        if points.shape[0]:
+            gaps = np.hypot(*(apexes[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+            clear &= gaps.min(axis=1) > 0.5 * du
+        for line in borders:
+            clear &= line.height(apexes) > params.site_clearance * du
+        reach = np.hypot(apexes[:, 0], apexes[:, 1])
+        clear &= reach < (params.sensing_radius - 0.5) * du
+        if not clear.any():
+            return None
+        apexes, reach = apexes[clear], reach[clear]
+        round_it = np.hypot(*(apexes[:, None, :] - still[None, :, :]).transpose(2, 0, 1))
+        score = np.sum(round_it < 1.15 * du, axis=1)
+        best = np.lexsort((reach, -score))[0]
+        return apexes[best]
 
     def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
         """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.
