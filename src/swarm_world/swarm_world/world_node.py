@@ -715,8 +715,9 @@ class WorldNode(Node):
         """The robots whose links are not matched both ways. Four graph queries per link: at
         1 000 robots and a status every 0.5 s, 5% of the world's time (py-spy), so once it is
         stepping (when the orchestrator no longer reads it) the list is refreshed only every
-        ``_UNMATCHED_REFRESH`` wall s; during discovery, or when ``fresh``, always."""
-        if (fresh or self.phase == "discovery"
+        ``_UNMATCHED_REFRESH`` wall s; during discovery and settling, or when ``fresh``,
+        always."""
+        if (fresh or self.phase in ("discovery", "settling")
                 or now - self._unmatched_at >= _UNMATCHED_REFRESH):
             self._unmatched = [n for n, link in self.links.items() if not link.matched()]
             self._unmatched_at = now
