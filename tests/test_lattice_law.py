@@ -357,6 +357,9 @@ def test_growth_a_fluid_robot_heads_for_the_free_apex_with_most_still_robots() -
     decision = law(growth=True).decide(grown(row, STILL))
     assert decision.mode == "join" and decision.hold
     assert decision.target == pytest.approx([0.0, y])
+    # Its s1 and s2 (published on `neighbours`) are the two robots of that triangle.
+    assert sorted(map(tuple, np.round([decision.s1, decision.s2], 9))) == [(-0.5, 1.8),
+                                                                           (0.5, 1.8)]
     # A fourth still robot next to an apex gives that one three, and it wins, though further.
     corner = [*row, (2.0, y)]
     decision = law(growth=True).decide(grown(corner, STILL))

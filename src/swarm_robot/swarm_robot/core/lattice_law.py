@@ -614,7 +614,8 @@ class LatticeLaw:
         du = params.spacing
         join = self._join(points, still_mask, borders)
         if join is not None:
-            return Decision(join, None, None, "join", hold=True)
+            apex, s1, s2 = join
+            return Decision(apex, s1, s2, "join", hold=True)
         if self.rng.random() < 0.1:
             self._drift = float(self.rng.uniform(-math.pi, math.pi))
         drift = params.fluid_jitter * du * np.array([math.cos(self._drift),
@@ -630,10 +631,11 @@ class LatticeLaw:
         rest = points[near] * (1.0 - du / np.maximum(distances[near], 1e-6))[:, None]
         return Decision(rest.mean(axis=0) + drift, None, None, "fluid")
 
-    def _join(self, points: np.ndarray, still_mask: np.ndarray,
-              borders: list[BorderLine]) -> np.ndarray | None:
+    def _join(self, points: np.ndarray, still_mask: np.ndarray, borders: list[BorderLine]
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The free apex (at d_u from two still robots 0.8-1.2 d_u apart) with the most still
-        robots round it, the nearest among equals; None if there is none in view."""
+        robots round it, the nearest among equals, and the two robots whose triangle it
+        completes (the robot's s1 and s2); None if there is none in view."""
         params = self.params
         du = params.spacing
         still = points[still_mask]
@@ -650,6 +652,7 @@ class LatticeLaw:
         normal = np.column_stack((-base[:, 1], base[:, 0])) / length[:, None]
         height = np.sqrt(du * du - 0.25 * length * length)[:, None]
         apexes = np.vstack((middle + height * normal, middle - height * normal))
+        firsts, seconds = np.concatenate((i, i)), np.concatenate((j, j))
         clear = np.ones(apexes.shape[0], dtype=bool)
         if points.shape[0]:
             gaps = np.hypot(*(apexes[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
@@ -661,10 +664,11 @@ class LatticeLaw:
         if not clear.any():
             return None
         apexes, reach = apexes[clear], reach[clear]
+        firsts, seconds = firsts[clear], seconds[clear]
         round_it = np.hypot(*(apexes[:, None, :] - still[None, :, :]).transpose(2, 0, 1))
         score = np.sum(round_it < 1.15 * du, axis=1)
         best = np.lexsort((reach, -score))[0]
-        return apexes[best]
+        return apexes[best], still[firsts[best]], still[seconds[best]]
 
     def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
         """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.
