@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from swarm_robot.core import lattice_law as law_module
-from swarm_robot.core.planar import apex, apex_xy, rotation
+from swarm_robot.core.planar import apex, apex_xy, apexes, rotation
 
 
 def test_the_2x2_inverse_is_numpys_bit_for_bit() -> None:
@@ -45,6 +45,20 @@ def test_apex_on_floats_is_apex() -> None:
         expected = apex(a, b, side, 1.0)
         got = apex_xy(*a, *b, *side, 1.0)
         assert (got is None) if expected is None else got == tuple(expected.tolist())
+
+
+def test_apexes_of_many_pairs_are_apex_on_each_side() -> None:
+    rng = np.random.default_rng(15)
+    a = rng.normal(size=(500, 2))
+    b = a + rng.uniform(0.3, 1.9, size=(500, 1)) * np.column_stack(
+        (np.cos(angle := rng.uniform(-np.pi, np.pi, 500)), np.sin(angle)))
+    both = apexes(a, b, 1.0)
+    left = np.column_stack((-(b - a)[:, 1], (b - a)[:, 0]))  # a point on the left of a->b
+    midpoints = 0.5 * (a + b)
+    for k in range(500):
+        assert np.allclose(both[k], apex(a[k], b[k], midpoints[k] + left[k], 1.0), atol=1e-12)
+        assert np.allclose(both[500 + k], apex(a[k], b[k], midpoints[k] - left[k], 1.0),
+                           atol=1e-12)
 
 
 def test_the_own_site_found_together_with_the_neighbours_is_the_same() -> None:

@@ -68,4 +68,4 @@ def test_bad_settings_are_refused():
     with pytest.raises(ValueError):
         HostQuiet(cores=0, threshold=0.5)
     with pytest.raises(ValueError):
-        HostQuiet(cores=2, threshold=0.0)
+        HostQuiet(cores=2, threshold=-0.5)

@@ -263,7 +263,7 @@ class WorldNode(Node):
         self.finish_reason = ""
         self.started_wall = time.monotonic()
         self.discovered_at: float | None = None
-        self.host = HostQuiet(os.cpu_count() or 1, max(self.settings.quiet_start_cores, 1e-9))
+        self.host = HostQuiet(os.cpu_count() or 1, self.settings.quiet_start_cores)
         self._host_sampled_at = -math.inf
         self.first_step_wall: float | None = None
         self.last_metrics: dict = {}
@@ -440,7 +440,7 @@ class WorldNode(Node):
     def start_when_quiet(self, now: float) -> None:
         """Take the first step once the host is quiet (``core/quiet.py`` says why), or at once
         if asked not to wait, or after ``quiet_start_timeout`` anyway."""
-        waited = now - (self.discovered_at or now)
+        waited = now - self.discovered_at
         busy = self.host.busy_cores()
         if self.settings.quiet_start_cores > 0 and busy is not None and not self.host.quiet():
             if waited < self.settings.quiet_start_timeout:
@@ -747,8 +747,9 @@ class WorldNode(Node):
             "finish_reason": self.finish_reason,
             "bag_dropped": self.bag_dropped(),
         }
-        if self.phase in ("discovery", "settling") and self.host.busy_cores() is not None:
-            values["host_busy_cores"] = round(self.host.busy_cores(), 2)
+        busy = self.host.busy_cores() if self.phase in ("discovery", "settling") else None
+        if busy is not None:
+            values["host_busy_cores"] = round(busy, 2)
         values.update(self.timing.summary())
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):

@@ -41,9 +41,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from swarm_robot.core.law import Decision, Perception, inward_normal
-from swarm_robot.core.planar import apex_xy, rotation
+from swarm_robot.core.planar import apex_xy, apexes, rotation
 
 # Lattice-index offsets of the six neighbours of a site, counter-clockwise from a1.
 NEIGHBOUR_OFFSETS = ((1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1))
@@ -602,8 +603,7 @@ class LatticeLaw:
         still = points[still_mask & (np.hypot(points[:, 0], points[:, 1]) < 1.2 * du)]
         if still.shape[0] < 2:
             return False
-        gaps = np.hypot(*(still[:, None, :] - still[None, :, :]).transpose(2, 0, 1))
-        return bool(np.any(np.triu(gaps < 1.2 * du, 1)))
+        return bool(np.any(np.triu(cdist(still, still) < 1.2 * du, 1)))
 
     def _flow(self, points: np.ndarray, still_mask: np.ndarray,
               borders: list[BorderLine]) -> Decision:
@@ -625,9 +625,8 @@ class LatticeLaw:
         distances = np.hypot(points[:, 0], points[:, 1])
         near = distances < 1.3 * du
         if not near.any():
-            nearest = int(np.argmin(distances))
-            toward = points[nearest] * (1.0 - du / distances[nearest])
-            return Decision(toward + drift, points[nearest], None, "fluid")
+            approach = self._approach(points, borders)
+            return Decision(approach.target + drift, approach.s1, None, "fluid")
         rest = points[near] * (1.0 - du / np.maximum(distances[near], 1e-6))[:, None]
         return Decision(rest.mean(axis=0) + drift, None, None, "fluid")
 
@@ -642,33 +641,27 @@ class LatticeLaw:
         if still.shape[0] < 2:
             return None
         i, j = np.triu_indices(still.shape[0], 1)
-        base = still[j] - still[i]
-        length = np.hypot(base[:, 0], base[:, 1])
+        length = np.hypot(*(still[j] - still[i]).T)
         pair = (length > 0.8 * du) & (length < 1.2 * du)
         if not pair.any():
             return None
-        i, j, base, length = i[pair], j[pair], base[pair], length[pair]
-        middle = 0.5 * (still[i] + still[j])
-        normal = np.column_stack((-base[:, 1], base[:, 0])) / length[:, None]
-        height = np.sqrt(du * du - 0.25 * length * length)[:, None]
-        apexes = np.vstack((middle + height * normal, middle - height * normal))
+        i, j = i[pair], j[pair]
+        candidates = apexes(still[i], still[j], du)
         firsts, seconds = np.concatenate((i, i)), np.concatenate((j, j))
-        clear = np.ones(apexes.shape[0], dtype=bool)
-        if points.shape[0]:
-            gaps = np.hypot(*(apexes[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-            clear &= gaps.min(axis=1) > 0.5 * du
+        # Free (no robot, still or not, within 0.5 d_u; every still robot is one of points),
+        # clear of the border, and well inside SB.
+        clear = cdist(candidates, points).min(axis=1) > 0.5 * du
         for line in borders:
-            clear &= line.height(apexes) > params.site_clearance * du
-        reach = np.hypot(apexes[:, 0], apexes[:, 1])
+            clear &= line.height(candidates) > params.site_clearance * du
+        reach = np.hypot(candidates[:, 0], candidates[:, 1])
         clear &= reach < (params.sensing_radius - 0.5) * du
         if not clear.any():
             return None
-        apexes, reach = apexes[clear], reach[clear]
+        candidates, reach = candidates[clear], reach[clear]
         firsts, seconds = firsts[clear], seconds[clear]
-        round_it = np.hypot(*(apexes[:, None, :] - still[None, :, :]).transpose(2, 0, 1))
-        score = np.sum(round_it < 1.15 * du, axis=1)
+        score = np.sum(cdist(candidates, still) < 1.15 * du, axis=1)
         best = np.lexsort((reach, -score))[0]
-        return apexes[best], still[firsts[best]], still[seconds[best]]
+        return candidates[best], still[firsts[best]], still[seconds[best]]
 
     def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
         """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.

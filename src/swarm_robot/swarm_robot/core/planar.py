@@ -41,6 +41,25 @@ def apex(a: np.ndarray, b: np.ndarray, side: np.ndarray, spacing: float) -> np.n
     return middle + height * normal
 
 
+def apexes(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
+    """:func:`apex` for many pairs at once, on both sides of each.
+
+    Args:
+        a, b: (k, 2) the pairs' two ends, metres; every pair less than 2 spacing apart and not
+            coincident (the caller's filter).
+        spacing: metres.
+
+    Returns:
+        (2k, 2): the apex of each pair on the left of a->b (rows 0..k-1), then on the right.
+    """
+    base = b - a
+    length = np.hypot(base[:, 0], base[:, 1])
+    middle = 0.5 * (a + b)
+    normal = np.column_stack((-base[:, 1], base[:, 0])) / length[:, None]
+    height = np.sqrt(spacing * spacing - 0.25 * length * length)[:, None]
+    return np.vstack((middle + height * normal, middle - height * normal))
+
+
 def apex_xy(ax: float, ay: float, bx: float, by: float, sx: float, sy: float,
             spacing: float) -> tuple[float, float] | None:
     """:func:`apex` on plain floats (metres), the same operations in the same order.

@@ -33,7 +33,7 @@ def cpu_counters(proc_stat: str) -> tuple[int, int] | None:
             if len(values) < 5:
                 return None
             total = sum(values)
-            return total - sum(values[i] for i in _IDLE_FIELDS if i < len(values)), total
+            return total - sum(values[i] for i in _IDLE_FIELDS), total
     return None
 
 
@@ -42,15 +42,15 @@ class HostQuiet:
 
     Args:
         cores: how many cores the counters sum over.
-        threshold: the host is quiet below this many busy cores.
+        threshold: the host is quiet below this many busy cores (0: never quiet).
         window: wall seconds the busy figure is averaged over.
     """
 
     def __init__(self, cores: int, threshold: float, window: float = 1.0) -> None:
         if cores < 1:
             raise ValueError(f"cores must be >= 1, got {cores}")
-        if threshold <= 0 or window <= 0:
-            raise ValueError("threshold and window must be > 0")
+        if threshold < 0 or window <= 0:
+            raise ValueError("threshold must be >= 0 and window > 0")
         self.cores = cores
         self.threshold = threshold
         self.window = window
