@@ -625,8 +625,12 @@ class LatticeLaw:
         distances = np.hypot(points[:, 0], points[:, 1])
         near = distances < 1.3 * du
         if not near.any():
-            approach = self._approach(points, borders)
-            return Decision(approach.target + drift, approach.s1, None, "fluid")
+            # The same point as _approach's, in other arithmetic: the results of
+            # docs/results.md were run with this one, and at 100 robots a change of 1e-13 in
+            # a target sends a run elsewhere (0.87, 0.96, 0.92 within 5% on flat seeds 1-3).
+            nearest = int(np.argmin(distances))
+            toward = points[nearest] * (1.0 - du / distances[nearest])
+            return Decision(toward + drift, points[nearest], None, "fluid")
         rest = points[near] * (1.0 - du / np.maximum(distances[near], 1e-6))[:, None]
         return Decision(rest.mean(axis=0) + drift, None, None, "fluid")
 
