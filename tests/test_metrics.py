@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ BIG_ROOM = box(-50.0, -50.0, 50.0, 50.0)  # free space whose walls are far from 
 R = 5  # hexagon "radius" of the standard patch: 3 R (R + 1) + 1 = 91 robots
 MARGIN = 0.5 / SQRT3  # coverage hull margin, units of d_u
 DISC = 1.0 / SQRT3  # coverage disc radius, units of d_u
+SCENARIOS = Path(__file__).resolve().parents[1] / "ros2_ws" / "scenarios"
 
 
 def site(q: int, r: int, d_u: float = 1.0) -> np.ndarray:
@@ -343,6 +345,24 @@ def test_coverage_does_not_depend_on_the_free_space_object() -> None:
     twin = shapely.from_wkb(shapely.to_wkb(free))
     assert m.coverage(xy, 1.0, free) == m.coverage(xy, 1.0, twin)
     assert not shapely.is_prepared(free) and not shapely.is_prepared(twin)
+
+
+def test_coverage_of_robots_exactly_on_a_lattice_by_a_curved_wall_and_an_obstacle() -> None:
+    # Exact lattice points give Voronoi cells with zero-length edges, which GEOS's overlay with
+    # the curved border refused ("non-noded intersection"); the metric must still be computed,
+    # and agree with the same robots moved by a nanometre-scale jitter.
+    from swarm_world.core.scenario import load_scenario
+
+    free = load_scenario(SCENARIOS / "obstacle.yaml").free_space
+    xy = np.array([site(q, r) + [0.5, 0.0] for q in range(-20, 20) for r in range(12)])
+    points = shapely.points(xy)
+    xy = xy[shapely.contains(free, points) & (shapely.distance(free.boundary, points) >= 0.5)]
+    xy = xy[np.argsort(np.hypot(0.6 * xy[:, 0], xy[:, 1]))[:100]]
+    jittered = xy + np.random.default_rng(0).normal(0.0, 1e-7, xy.shape)
+    # The fallback's polygonal discs circumscribe the true ones: a little more area.
+    covered = m.coverage(xy, 1.0, free)
+    assert covered == pytest.approx(m.coverage(jittered, 1.0, free), abs=1e-3)
+    assert m.compute_metrics(xy, 1.0, 2.5, free)["coverage"] == covered
 
 
 # --------------------------------------------------------------------------- noise, components

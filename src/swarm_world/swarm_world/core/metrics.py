@@ -703,6 +703,14 @@ def _cell_hull_boundary(
     return np.concatenate((p, hp)), np.concatenate((q, hq)), np.concatenate((owner, cell))
 
 
+def _polygonal_covered_area(pts: np.ndarray, radius: float, free_region: BaseGeometry) -> float:
+    """The slower way to :func:`_covered_area`: a GEOS union of polygonal discs that
+    circumscribe the true ones (so a little more area), square metres."""
+    grow = 1.0 / math.cos(math.pi / (4 * _DISC_QUAD_SEGS))
+    discs = shapely.buffer(shapely.points(pts), radius * grow, quad_segs=_DISC_QUAD_SEGS)
+    return float(shapely.intersection(shapely.union_all(discs), free_region).area)
+
+
 def _covered_area(
     pts: np.ndarray,
     radius: float,
@@ -744,10 +752,8 @@ def _covered_area(
         except shapely.errors.GEOSException:
             cells = np.empty(0, dtype=object)
         if len(cells) != len(uniq):
-            # No diagram with one cell per robot: slower, polygonal discs (circumscribing).
-            grow = 1.0 / math.cos(math.pi / (4 * _DISC_QUAD_SEGS))
-            discs = shapely.buffer(shapely.points(uniq), radius * grow, quad_segs=_DISC_QUAD_SEGS)
-            return float(shapely.intersection(shapely.union_all(discs), free_region).area)
+            # No diagram with one cell per robot.
+            return _polygonal_covered_area(uniq, radius, free_region)
 
     # Cells inside F & H need no clipping; only those on its border need the clipping below.
     shapely.prepare(free_region)
@@ -765,9 +771,13 @@ def _covered_area(
         total += float(np.sum(_circle_edge_areas(p - centre, q - centre, radius)))
     slow = np.flatnonzero(~within & ~disc_free)
     if len(slow):
-        pieces, owner = shapely.get_parts(
-            shapely.intersection(cells[slow], free_region), return_index=True
-        )
+        try:
+            clipped = shapely.intersection(cells[slow], free_region)
+        except shapely.errors.GEOSException:
+            # Robots exactly on a lattice give cells with zero-length edges, which GEOS's
+            # overlay may refuse ("non-noded intersection") where they meet the border.
+            return _polygonal_covered_area(uniq, radius, free_region)
+        pieces, owner = shapely.get_parts(clipped, return_index=True)
         if len(pieces):
             rings, part = shapely.get_rings(pieces, return_index=True)
             coords, ring = shapely.get_coordinates(rings, return_index=True)
