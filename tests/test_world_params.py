@@ -5,9 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import yaml
 
-from swarm_world.world_node import _PARAMETERS
+from swarm_cli import run
+from swarm_world.core.scenario import load_scenario
+from swarm_world.world_node import _PARAMETERS, WorldSettings, scenario_of
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -19,3 +22,36 @@ def test_the_world_defaults_file_holds_every_declared_parameter_and_default() ->
     assert set(file) == set(declared)
     for name, default in declared.items():
         assert file[name] == default and type(file[name]) is type(default), name
+
+
+def _settings(**values) -> WorldSettings:
+    """The world's settings: the defaults file, then ``values``."""
+    file = yaml.safe_load((REPO / "ros2_ws/params/world.yaml").read_text())["world"][
+        "ros__parameters"]
+    return WorldSettings(**{**file, **values})
+
+
+def test_the_world_senses_with_the_noise_the_orchestrator_asks_for() -> None:
+    # `scripts/swarm run --noise 0` (Fig. 9's run A) once gave the robots a noise-free model
+    # while the world, reading the scenario file, kept its 10%.
+    options = run.RunOptions(scenario="curved", robots=20, noise=0.0)
+    path, scenario = run.load_run_scenario(options)
+    values = run.world_parameters(path, scenario, options, Path("bag"))
+    sensed = scenario_of(_settings(**values)).sensing
+    assert (sensed.range_noise, sensed.bearing_noise) == (0.0, 0.0)
+    assert sensed.radius == load_scenario(path).sensing.radius
+    options = run.RunOptions(scenario="curved", noise=0.05)
+    path, scenario = run.load_run_scenario(options)
+    values = run.world_parameters(path, scenario, options, Path("bag"))
+    sensed = scenario_of(_settings(**values)).sensing
+    assert sensed.range_noise == 0.05 and sensed.bearing_noise == scenario.sensing.bearing_noise
+
+
+def test_minus_one_keeps_the_scenarios_noise_and_other_negatives_are_refused() -> None:
+    path = str(REPO / "ros2_ws/scenarios/flat.yaml")
+    assert scenario_of(_settings(scenario_file=path)).sensing == load_scenario(path).sensing
+    sensed = scenario_of(_settings(scenario_file=path, bearing_noise=0.0)).sensing
+    assert sensed.range_noise == load_scenario(path).sensing.range_noise
+    assert sensed.bearing_noise == 0.0
+    with pytest.raises(ValueError, match="range_noise must be >= 0"):
+        _settings(scenario_file=path, range_noise=-0.5)

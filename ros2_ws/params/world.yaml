@@ -1,11 +1,14 @@
 # Defaults of the world node (swarm_world world_node). `scripts/swarm run` sets the scenario,
-# robot count, seed, time limit and bag path from its flags. Wall seconds unless it says sim.
+# robot count, seed, time limit, sensor noise and bag path from its flags. Wall seconds unless
+# it says sim.
 world:
   ros__parameters:
     scenario_file: ""           # path of a scenario YAML (ros2_ws/scenarios/*.yaml)
     robots: 0                   # 0: the scenario's count
     seed: -1                    # -1: the scenario's seed
     max_time: 0.0               # sim s; 0: the scenario's
+    range_noise: -1.0           # range sigma / range; -1: the scenario's
+    bearing_noise: -1.0         # bearing sigma, rad; -1: the scenario's
     lockstep: true              # wait for every robot each step (false: free-running)
     step_deadline: 2.0          # s
     join_deadline: 30.0         # s to wait for a robot's first answer

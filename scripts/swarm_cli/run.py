@@ -159,6 +159,9 @@ def world_parameters(scenario_path: Path, scenario: Scenario, options: RunOption
     planned = scenario.faults.fail or scenario.faults.replace
     values.update(scenario_file=str(scenario_path.resolve()), robots=scenario.robots,
                   seed=scenario.seed, max_time=float(scenario.max_time),
+                  # --noise: the world's sensor is the scenario's but for what the flag says.
+                  range_noise=float(scenario.sensing.range_noise),
+                  bearing_noise=float(scenario.sensing.bearing_noise),
                   lockstep=options.lockstep, bag_path=str(bag),
                   record_detections=options.record_detections,
                   # With failures planned, the fault schedule decides when the run is over.

@@ -13,6 +13,7 @@ environment must come from ``swarm_msgs_py.dds``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
@@ -44,7 +45,7 @@ from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
 from swarm_world.core.lockstep import StepBarrier, StepTiming
 from swarm_world.core.quiet import HostQuiet, cpu_counters
-from swarm_world.core.scenario import ScenarioError, lattice_capacity, load_scenario
+from swarm_world.core.scenario import Scenario, ScenarioError, lattice_capacity, load_scenario
 from swarm_world.core.world import World
 from swarm_world.recorder import BagRecorder
 
@@ -57,6 +58,8 @@ class WorldSettings:
     robots: int
     seed: int
     max_time: float
+    range_noise: float
+    bearing_noise: float
     lockstep: bool
     step_deadline: float
     join_deadline: float
@@ -88,6 +91,28 @@ class WorldSettings:
             raise ValueError("markers_every and metrics_every must be >= 1 step")
         if self.quiet_start_cores < 0 or self.quiet_start_timeout < 0:
             raise ValueError("quiet_start_cores and quiet_start_timeout must be >= 0")
+        for name in ("range_noise", "bearing_noise"):
+            value = getattr(self, name)
+            if value != -1.0 and value < 0:
+                raise ValueError(f"{name} must be >= 0, or -1 for the scenario's, got {value}")
+
+
+def scenario_of(settings: WorldSettings) -> Scenario:
+    """The scenario file with what the parameters override (robot count, seed, time limit,
+    sensor noise); ScenarioError for a bad file."""
+    scenario = load_scenario(settings.scenario_file)
+    overrides: dict = {}
+    if settings.robots:
+        overrides["robots"] = settings.robots
+    if settings.seed >= 0:
+        overrides["seed"] = settings.seed
+    if settings.max_time > 0:
+        overrides["max_time"] = settings.max_time
+    noise = {name: value for name in ("range_noise", "bearing_noise")
+             if (value := getattr(settings, name)) >= 0}
+    if noise:
+        overrides["sensing"] = dataclasses.replace(scenario.sensing, **noise)
+    return scenario.with_overrides(**overrides) if overrides else scenario
 
 
 # Wall s between refreshes of the unmatched links once stepping (WorldNode.unmatched_links).
@@ -98,6 +123,10 @@ _PARAMETERS = (
     ("robots", 0, "robots at start; 0 takes the scenario's count", (0, 10_000)),
     ("seed", -1, "seed of placement and sensor noise; -1 takes the scenario's", (-1, 2**31 - 1)),
     ("max_time", 0.0, "stop at this sim time, s; 0 takes the scenario's", (0.0, 1e6)),
+    ("range_noise", -1.0, "range noise sigma, a fraction of the range; -1 takes the scenario's",
+     (-1.0, 10.0)),
+    ("bearing_noise", -1.0, "bearing noise sigma, radians; -1 takes the scenario's",
+     (-1.0, 10.0)),
     ("lockstep", True, "wait for every robot's answer before each step", None),
     ("step_deadline", 2.0, "longest wait for all answers to a step, wall s", (0.01, 600.0)),
     ("join_deadline", 30.0, "wait this long (wall s) for a robot's first answer",
@@ -207,16 +236,7 @@ class WorldNode(Node):
         super().__init__(names.WORLD_NODE,
                          parameter_overrides=[Parameter("use_sim_time", value=True)])
         self.settings = self._read_parameters()
-        scenario = load_scenario(self.settings.scenario_file)
-        overrides = {}
-        if self.settings.robots:
-            overrides["robots"] = self.settings.robots
-        if self.settings.seed >= 0:
-            overrides["seed"] = self.settings.seed
-        if self.settings.max_time > 0:
-            overrides["max_time"] = self.settings.max_time
-        if overrides:
-            scenario = scenario.with_overrides(**overrides)
+        scenario = scenario_of(self.settings)
         self.scenario = scenario
         self.world = World(scenario)
         self.barrier = StepBarrier(self.settings.step_deadline, self.settings.failure_timeout)
