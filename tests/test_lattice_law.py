@@ -128,6 +128,61 @@ def test_surface_tension_moves_a_dangling_robot_into_a_notch() -> None:
     np.testing.assert_allclose(decision.target, np.array([2.0, 0.0]) - robot_at, atol=1e-6)
 
 
+def _ledge() -> tuple[np.ndarray, np.ndarray]:
+    """A swarm on a wall (y = -sqrt 3) whose second row has a notch at (-2, 0) and an empty
+    site at (-1, 0), and a robot on the ledge at the origin; the world as the robot sees it."""
+    wall_row = [(x, -SQRT3 / 2) for x in (-4.5, -3.5, -2.5, -1.5, -0.5, 0.5)]
+    above = [(-4.0, 0.0), (-3.0, 0.0), (-2.5, SQRT3 / 2), (-3.0, SQRT3), (-2.0, SQRT3)]
+    return np.array(wall_row + above), np.array([(0.0, -SQRT3)])
+
+
+def test_surface_drift_slides_a_ledge_robot_toward_a_notch_it_cannot_see() -> None:
+    # The robot sees three robots below it: the notch's ring is beyond its sight, so the notch
+    # scores 1 to it, and surface tension finds nothing worth a move.
+    points, feet = _ledge()
+    view = perception(points, feet=feet, tangents=[0.0])
+    decision = law(claim_probability=1.0, migrate_probability=0.0).decide(view)
+    assert decision.mode == "drift"
+    np.testing.assert_allclose(decision.target, [-1.0, 0.0], atol=0.02)
+    # One site on, the notch's whole ring is in view and scores 4 against 2: surface tension.
+    view = perception(points - [-1.0, 0.0], feet=feet - [-1.0, 0.0], tangents=[0.0])
+    decision = law(claim_probability=1.0, migrate_probability=0.0).decide(view)
+    assert decision.mode == "move"
+    np.testing.assert_allclose(decision.target, [-1.0, 0.0], atol=0.02)
+    # Without the rule, the ledge robot stays where it is.
+    unmoved = law(claim_probability=1.0, migrate_probability=0.0, surface_drift=False)
+    assert unmoved.decide(perception(points, feet=feet, tangents=[0.0])).mode == "rest"
+
+
+def test_surface_drift_leaves_a_robot_on_a_straight_edge_and_a_symmetric_ledge() -> None:
+    # On the straight top edge of a lattice a robot is in four triangles: never drifts.
+    rows = np.array([(i + 0.5 * (j % 2), -SQRT3 / 2 * j) for j in range(4) for i in range(-5, 6)])
+    rows = rows[np.hypot(*rows.T) > 1e-6]
+    robot = law(claim_probability=1.0, migrate_probability=0.0)
+    assert robot.decide(perception(rows)).mode == "rest"
+    # An adatom in the middle of a long top row: as many robots on either side.
+    adatom = np.array([0.5, SQRT3 / 2])
+    rows = np.array([(i + 0.5 * (j % 2), -SQRT3 / 2 * j) for j in range(4) for i in range(-5, 7)])
+    assert robot.decide(perception(rows - adatom)).mode == "rest"
+
+
+def test_surface_drift_does_not_swing_a_robot_back_over_a_mound() -> None:
+    # A robot in a dimple of a mound's top row (x = -1, 0, 1) sees more robots on the far side
+    # of the mound's middle wherever it stands: it drifts across once, and not back.
+    mound = np.array([(x, -SQRT3 / 2 * j) for j in range(4)
+                      for x in np.arange(-1.0 - 0.5 * j, 1.0 + 0.5 * j + 0.1)])
+    robot = law(claim_probability=1.0, migrate_probability=0.0)
+    start = np.array([-0.5, SQRT3 / 2])
+    decision = robot.decide(perception(mound - start))
+    assert decision.mode == "drift"
+    np.testing.assert_allclose(decision.target, [1.0, 0.0], atol=0.02)
+    robot.carry((np.eye(2), -np.array([1.0, 0.0])))  # the robot moved one site along +x
+    assert robot.decide(perception(mound - start - [1.0, 0.0])).mode == "rest"
+    # A fresh robot at the second dimple would drift back: the memory is what stops it.
+    fresh = law(claim_probability=1.0, migrate_probability=0.0)
+    assert fresh.decide(perception(mound - start - [1.0, 0.0])).mode == "drift"
+
+
 @pytest.mark.parametrize("height", [0.6, 0.866, 1.2])
 def test_p_v_holds_a_wall_row_robot_at_sqrt3_over_2(height: float) -> None:
     """Two row neighbours at +-d_u, a wall below: the target is sqrt(3)/2 above the wall."""

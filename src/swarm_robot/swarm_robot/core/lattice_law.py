@@ -20,8 +20,11 @@ robot, alone, in its own body frame (x forward, y left, metres, robot at the ori
    robot (then the best free one in view), or a site in reach scores at least ``move_gain``
    more (surface tension: arms fold in, notches fill), or an enclosed vacancy next to it lies on
    the border side of it (vacancy migration: vacancies travel away from the border, to the free
-   surface, where the surface-tension rule fills them). Moves are randomised and committed, so
-   robots around a vacancy do not all rush in at once and then back off.
+   surface, where the surface-tension rule fills them), or, for a robot on an arm or a ledge
+   with nothing better in reach, an adjacent site as good as its own on the side where more
+   robots are (surface drift: it brings into view a notch whose ring it could not see). Moves
+   are randomised and committed, so robots around a vacancy do not all rush in at once and
+   then back off.
 4. **Forms the paper's triangles around that site** (:func:`triangle_target`): for every two
    lattice-adjacent neighbours of the site, the point at d_u from both on the site's side; where
    a neighbouring site is the border's, the paper's virtual point p_v on the border takes its
@@ -77,6 +80,9 @@ _GRID_LOOKUP[GRID_OFFSETS[:, 0] + _GRID_RADIUS + 1, GRID_OFFSETS[:, 1] + _GRID_R
 _RHOMBUS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]
 _ROTATE_60 = rotation(math.pi / 3.0)
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # np.triu_indices(m, 1), by m
+# Surface drift (LatticeParams.surface_drift) is for robots in at most this many triangles: the
+# ends of arms and ledges; a robot on a straight free edge of the lattice is in four.
+_DRIFT_SCORE = 2
 
 
 def _upper_pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -108,6 +114,9 @@ class LatticeParams:
         claim_probability: chance per step to start a surface-tension move, once worth it.
         migrate_probability: chance per step to step into an enclosed vacancy on the border side.
         migrate_cluster: largest enclosed hole, in sites, whose sites are stepped into.
+        surface_drift: a robot in at most two triangles (score <= 2) with nothing better in
+            reach slides to an adjacent site of no lower score on the side where more robots
+            are seen, with ``claim_probability`` per step.
         claim_steps: a committed move not completed in this many steps is given up.
         reached: a committed site nearer than this is reached.
         rest_sigmas: a resting robot starts moving when its target is further than this many
@@ -145,6 +154,7 @@ class LatticeParams:
     claim_probability: float = 0.25
     migrate_probability: float = 0.05
     migrate_cluster: int = 4
+    surface_drift: bool = True
     claim_steps: int = 200
     reached: float = 0.15
     rest_sigmas: float = 4.0
@@ -535,7 +545,8 @@ class LatticeLaw:
     """The default law.
 
     Memory: the site it has committed to move to (body frame, carried through its own motion)
-    and for how long, and whether it is resting (the hysteresis of :meth:`_settle`).
+    and for how long, the site it last drifted away from (carried too), whether it is resting
+    (the hysteresis of :meth:`_settle`), and whether it is anchored (rule 0).
     """
 
     name = "lattice"
@@ -545,6 +556,10 @@ class LatticeLaw:
         self.rng = rng if rng is not None else np.random.default_rng()
         self._claim: np.ndarray | None = None  # body-frame position of a committed site
         self._claim_age = 0
+        # Body-frame position of the site the robot last drifted away from (surface drift):
+        # it does not drift back there, or a robot atop a mound would swing from one side of
+        # it to the other, each side seeing more robots beyond the other.
+        self._drifted_from: np.ndarray | None = None
         self._resting = False
         self._anchored = False
         self._lonely = 0  # steps fluid with neither a border nor two still robots in view
@@ -554,11 +569,12 @@ class LatticeLaw:
 
     def carry(self, transform: tuple[np.ndarray, np.ndarray]) -> None:
         """Move the committed site into the new body frame (F @ p + offset)."""
+        F, offset = transform
         if self._claim is not None:
-            F, offset = transform
             self._claim = F @ self._claim + offset
+        if self._drifted_from is not None:
+            self._drifted_from = F @ self._drifted_from + offset
         if self.params.growth and not self._anchored:  # fluid: keep the drift's direction
-            F = transform[0]
             self._drift += math.atan2(F[1, 0], F[0, 0])
 
     def decide(self, perception: Perception) -> Decision:
@@ -735,7 +751,39 @@ class LatticeLaw:
         migrate = self._migration(sites, available, borders)
         if migrate >= 0 and self.rng.random() < params.migrate_probability:
             return self._commit(sites, migrate, "migrate")
+        # Surface drift: a robot on an arm or a ledge of the swarm sees only part of the ring of
+        # a notch two sites away, so surface tension cannot tell it is worth the move; sliding
+        # toward where more robots are brings the notch's whole ring into view.
+        if params.surface_drift and score[0] <= _DRIFT_SCORE:
+            drift = self._drift_site(sites, available)
+            if drift >= 0 and self.rng.random() < params.claim_probability:
+                row, mode = self._commit(sites, drift, "drift")
+                self._drifted_from = sites.positions[0].copy()
+                return row, mode
         return 0, "triangles"
+
+    def _drift_site(self, sites: Survey, available: np.ndarray) -> int:
+        """Grid row of the adjacent free site, scoring no less than the own one, with the
+        most robots in view on its side beyond those on the other side (at least one more);
+        robots within a quarter spacing of the line between the two sides count for neither;
+        never the site it last drifted away from. -1 if there is none."""
+        own = sites.positions[0]
+        params = self.params
+        occupied = sites.positions[sites.occupied] - own
+        margin = 0.25 * params.spacing ** 2  # the direction below is d_u long
+        best, best_rank = -1, 0
+        for row in GRID_NEIGHBOURS[0]:
+            if not available[row] or sites.occupied[row] or sites.score[row] < sites.score[0]:
+                continue
+            if (self._drifted_from is not None and math.hypot(*(
+                    sites.positions[row] - self._drifted_from)) < params.occupied_radius
+                    * params.spacing):
+                continue
+            side = occupied @ (sites.positions[row] - own)
+            rank = int(np.sum(side > margin) - np.sum(side < -margin))
+            if rank > best_rank:
+                best, best_rank = int(row), rank
+        return best
 
     def _migration(self, sites: Survey, available: np.ndarray,
                    borders: list[BorderLine]) -> int:
@@ -800,6 +848,7 @@ class LatticeLaw:
     def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
         self._claim = sites.positions[row].copy()
         self._claim_age = 0
+        self._drifted_from = None  # a move of any other rule: the memory is stale
         return row, mode
 
     def _squeeze(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
