@@ -116,7 +116,8 @@ class LatticeParams:
         migrate_cluster: largest enclosed hole, in sites, whose sites are stepped into.
         surface_drift: a robot in at most two triangles (score <= 2) with nothing better in
             reach slides to an adjacent site of no lower score on the side where more robots
-            are seen, with ``claim_probability`` per step.
+            are seen, with ``claim_probability`` per step; never back onto the site it last
+            drifted away from.
         claim_steps: a committed move not completed in this many steps is given up.
         reached: a committed site nearer than this is reached.
         rest_sigmas: a resting robot starts moving when its target is further than this many
@@ -568,7 +569,8 @@ class LatticeLaw:
         self._drift = 0.0
 
     def carry(self, transform: tuple[np.ndarray, np.ndarray]) -> None:
-        """Move the committed site into the new body frame (F @ p + offset)."""
+        """Move the committed site and the site last drifted from into the new body frame
+        (F @ p + offset), and turn a fluid robot's drift direction with the robot."""
         F, offset = transform
         if self._claim is not None:
             self._claim = F @ self._claim + offset
@@ -848,7 +850,7 @@ class LatticeLaw:
     def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
         self._claim = sites.positions[row].copy()
         self._claim_age = 0
-        self._drifted_from = None  # a move of any other rule: the memory is stale
+        self._drifted_from = None  # any move forgets it (a drift sets it again after this)
         return row, mode
 
     def _squeeze(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
