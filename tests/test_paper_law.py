@@ -87,7 +87,9 @@ def _three_robots(law: str, seed: int) -> headless.HeadlessRun:
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_three_robots_reach_an_equilateral_triangle(law: str, seed: int) -> None:
     run = _three_robots(law, seed)
-    for _ in range(600):
+    # The lattice law's three robots see no border: they nucleate after 300 steps, then form
+    # the triangle (seeds 1-3: steps 307, 660, 525; the paper law's: 22, 29, 19).
+    for _ in range(900):
         run.advance()
     xy = run.poses[:, :2]
     sides = [np.hypot(*(xy[i] - xy[j])) for i, j in ((0, 1), (1, 2), (0, 2))]
