@@ -759,9 +759,7 @@ class LatticeLaw:
         if params.surface_drift and score[0] <= _DRIFT_SCORE:
             drift = self._drift_site(sites, available)
             if drift >= 0 and self.rng.random() < params.claim_probability:
-                row, mode = self._commit(sites, drift, "drift")
-                self._drifted_from = sites.positions[0].copy()
-                return row, mode
+                return self._commit(sites, drift, "drift")
         return 0, "triangles"
 
     def _drift_site(self, sites: Survey, available: np.ndarray) -> int:
@@ -850,7 +848,8 @@ class LatticeLaw:
     def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
         self._claim = sites.positions[row].copy()
         self._claim_age = 0
-        self._drifted_from = None  # any move forgets it (a drift sets it again after this)
+        # A drift remembers the site it leaves; a move of any other rule forgets it.
+        self._drifted_from = sites.positions[0].copy() if mode == "drift" else None
         return row, mode
 
     def _squeeze(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
