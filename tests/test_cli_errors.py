@@ -39,6 +39,8 @@ def _scenario(tmp_path: Path, content: dict | str, name: str = "bad.yaml") -> st
     ("robots: [1, 2\n", (), "scenario bad.yaml: line 2: not valid YAML or JSON"),
     (GOOD, ("--step-deadline", "-1"), "--step-deadline: must be in 0.01..600 s, got -1"),
     (GOOD, ("--domain-id", "500"), "--domain-id: must be in 0..101, got 500"),
+    (GOOD, ("--robot-kind", "timed", "--robots-per-process", "2"),
+     "--robot-kind timed: one robot per process only"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, content, args, expected) -> None:
     result = _swarm_run(tmp_path, "--scenario", _scenario(tmp_path, content), *args)

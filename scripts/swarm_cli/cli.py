@@ -148,7 +148,8 @@ def parser() -> argparse.ArgumentParser:
                      help="bring the link back this many wall s after the cut (default: never)")
     run.add_argument("--robots-per-process", type=int, metavar="K",
                      help="K robot nodes in each robot process, one executor (default: 1)")
-    run.add_argument("--robot-kind", choices=["robot", "echo"], help=argparse.SUPPRESS)
+    run.add_argument("--robot-kind", choices=["robot", "echo", "timed", "timed-echo"],
+                     help=argparse.SUPPRESS)
     run.set_defaults(handler=_run)
 
     kill = sub.add_parser("kill", help="kill robots of the running swarm (SIGKILL, no warning)")

@@ -105,6 +105,9 @@ def check_options(options: RunOptions) -> None:
         raise OptionError(f"--noise: must be >= 0, got {options.noise:g}")
     if options.seed is not None and options.seed < 0:
         raise OptionError(f"--seed: must be >= 0, got {options.seed}")
+    if options.robot_kind.startswith("timed") and options.robots_per_process > 1:
+        raise OptionError(f"--robot-kind {options.robot_kind}: one robot per process only "
+                          f"(it accounts for a whole process's CPU)")
     if not -20 <= options.robot_niceness <= 19:
         raise OptionError(f"robot niceness must be in -20..19, got {options.robot_niceness}")
 
@@ -564,7 +567,9 @@ def _hosts_problem(options: RunOptions) -> str | None:
     return f"--hosts {options.hosts}: {reason}" if reason else None
 
 
-ROBOT_MODULES = {"robot": "swarm_robot.robot_node", "echo": "swarm_robot.echo_node"}
+ROBOT_MODULES = {"robot": "swarm_robot.robot_node", "echo": "swarm_robot.echo_node",
+                 # The same two with their CPU accounted for by part (swarm_cli/robot_timing.py).
+                 "timed": "swarm_cli.robot_timing", "timed-echo": "swarm_cli.echo_timing"}
 
 
 def robot_hosts(robot_names: list[str], per_process: int) -> dict[str, str]:
