@@ -31,7 +31,7 @@ from swarm_cli.run import resolve_scenario  # noqa: E402
 from swarm_world.core.scenario import Scenario, Sensing, load_scenario  # noqa: E402
 
 
-def _seeds(text: str) -> list[int]:
+def parse_seeds(text: str) -> list[int]:
     """'1-5' or '1,3,7' to a list of seeds."""
     seeds: list[int] = []
     for part in text.split(","):
@@ -159,7 +159,7 @@ def main() -> int:
     args = parser.parse_args()
     overrides = robot_overrides(args.r)
     results = []
-    for seed in _seeds(args.seeds):
+    for seed in parse_seeds(args.seeds):
         m = run_seed(args, seed, overrides)
         results.append(m)
         print(f"seed {seed}: {_summary(m)} first95={m['first95']} "

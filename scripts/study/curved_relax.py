@@ -17,7 +17,7 @@ search for what a law could aim at, not a law:
   bowl). Gradient steps of 0.006, 15 000 of them with a random kick (0.015 d_u, fading to 0),
   then 8 000 without.
 * **Fill** (``--fill N``): N tries, each up to four times moving the robot farthest from the
-  wall into the largest hole (``metrics._holes``) and relaxing again (6 000 steps with a
+  wall into the largest hole (``metrics.find_holes``) and relaxing again (6 000 steps with a
   0.01 d_u kick, then 4 000).
 
 Prints the metrics of every configuration; ``--save DIR`` keeps each as ``.npy`` (x, y in
@@ -32,18 +32,21 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import _seeds as parse_seeds  # noqa: E402
+from study_headless import parse_seeds  # noqa: E402
 
 from swarm_world.core import metrics  # noqa: E402
 from swarm_world.core.scenario import load_scenario  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = REPO / "ros2_ws" / "scenarios" / "curved.yaml"
-RADIUS, CENTRE = 14.0, np.array([0.0, 14.0])  # the bowl of curved.yaml, metres
+# The bowl: the arc that opens curved.yaml's exterior, metres.
+_ARC = yaml.safe_load(SCENARIO.read_text())["free_space"]["exterior"][0]["arc"]
+RADIUS, CENTRE = float(_ARC["radius"]), np.array(_ARC["center"], dtype=float)
 ROW = math.sqrt(3.0) / 2.0  # first-row clearance and row spacing, d_u (d_u = 1 m here)
 LAYOUTS = {"A": [21, 19, 18, 17, 16, 15, 14], "B": [19, 18, 18, 17, 17, 16, 15],
            "C": [23, 21, 19, 17, 15, 13, 12]}
@@ -97,17 +100,14 @@ def relax(xy: np.ndarray, steps: int, kick: float = 0.0,
     return xy
 
 
-def fill_holes(xy: np.ndarray, free: metrics._FreeSpace, rng: np.random.Generator
-               ) -> np.ndarray:
+def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator) -> np.ndarray:
     """Up to four times: the robot farthest from the wall into the largest hole, relaxed."""
     for _ in range(4):
-        holes = metrics._holes(xy, 1.0, free, metrics.HOLE_EMPTY_RADIUS, metrics.HOLE_REACH,
-                               metrics.HOLE_MAX_GAP_DEG)
+        holes = metrics.find_holes(xy, scenario.spacing, scenario.free_space)  # largest first
         if not holes:
             break
         xy = xy.copy()
-        xy[int(np.argmax(clearance(xy)))] = (np.asarray(max(holes, key=lambda h: h.radius).centre)
-                                             + rng.normal(0.0, 0.1, 2))
+        xy[int(np.argmax(clearance(xy)))] = np.asarray(holes[0].centre) + rng.normal(0.0, 0.1, 2)
         xy = relax(relax(xy, 6000, 0.01, rng), 4000)
     return xy
 
@@ -130,7 +130,6 @@ def main() -> int:
     parser.add_argument("--save", type=Path, help="folder for .npy and .png of each result")
     args = parser.parse_args()
     scenario = load_scenario(SCENARIO)
-    free = metrics._free_space_data(scenario.free_space)
     if args.save:
         args.save.mkdir(parents=True, exist_ok=True)
     for layout in args.layouts:
@@ -142,7 +141,7 @@ def main() -> int:
             describe(f"{layout} s{seed}", results[f"{layout} s{seed}"], scenario)
             for attempt in range(args.fill):
                 tag = f"{layout} s{seed} filled {attempt}"
-                results[tag] = fill_holes(results[f"{layout} s{seed}"], free,
+                results[tag] = fill_holes(results[f"{layout} s{seed}"], scenario,
                                           np.random.default_rng(100 + attempt))
                 describe(tag, results[tag], scenario)
             if args.save:

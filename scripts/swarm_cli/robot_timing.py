@@ -33,7 +33,8 @@ from pathlib import Path
 
 _SKIP = 20  # steps before the accounting starts
 _PREFIX = "cpu split: "
-_PARTS = ("callbacks", "core", "read", "publish", "watchdog", "encode")
+# What the callbacks time: all of them, then their parts (the module docstring says which).
+PARTS = ("callbacks", "core", "read", "publish", "watchdog", "encode")
 
 
 class _Account:
@@ -41,7 +42,7 @@ class _Account:
 
     def __init__(self) -> None:
         self.steps = 0
-        self.parts = dict.fromkeys(_PARTS, 0.0)
+        self.parts = dict.fromkeys(PARTS, 0.0)
         self.start: tuple[os.times_result, float] | None = None
         self.last: tuple[os.times_result, float, int] | None = None
 
@@ -50,7 +51,7 @@ class _Account:
         now = (os.times(), time.thread_time())
         if self.steps == _SKIP:
             self.start = now
-            self.parts = dict.fromkeys(_PARTS, 0.0)
+            self.parts = dict.fromkeys(PARTS, 0.0)
         self.last = (*now, self.steps)
 
     def summary(self) -> dict[str, float] | None:
