@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 
 import pytest
@@ -18,17 +19,20 @@ def _burn(seconds: float) -> None:
 
 def test_the_split_counts_only_the_steps_after_the_start_up_ones() -> None:
     account = robot_timing._Account()
-    step = robot_timing._timed(lambda: _burn(0.002), account, "core", after=account.stepped)
+    step = robot_timing._timed(lambda: _burn(0.01), account, "core", after=account.stepped)
     for _ in range(robot_timing._SKIP + 10):
         step()
-    _burn(0.05)  # after the last step (a shutdown): not counted
+    _burn(0.2)  # after the last step (a shutdown): not counted
     split = account.summary()
     assert split["steps"] == 10
-    # Each counted step burnt 2 ms inside the core, and the whole step was that core.
-    assert 1.9 <= split["core_ms"] <= 3.0
+    # Each counted step burnt 10 ms inside the core, and the whole step was that core.
+    assert 9.9 <= split["core_ms"] <= 12.0
     assert split["core_ms"] <= split["main_ms"] + 0.05
-    assert split["main_ms"] <= split["process_ms"] + 0.05
-    assert split["process_ms"] < 5.0  # the 50 ms after the last step are left out
+    # The process's CPU comes from os.times, in clock ticks (10 ms on Linux): each end of the
+    # count may be a tick short, 2 ticks over the 10 steps.
+    tick_ms = 1e3 / os.sysconf("SC_CLK_TCK")
+    assert split["main_ms"] <= split["process_ms"] + 2 * tick_ms / 10 + 0.05
+    assert split["process_ms"] < 15.0  # the 200 ms (20 ms a step) after the last are left out
 
 
 def test_no_split_before_the_start_up_steps_are_over() -> None:
