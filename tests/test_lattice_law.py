@@ -196,6 +196,31 @@ def test_p_v_holds_a_wall_row_robot_at_sqrt3_over_2(height: float) -> None:
     assert target[0] == pytest.approx(0.0, abs=tolerance)
 
 
+def test_without_wall_points_a_wall_only_bounds_the_sites() -> None:
+    """A first-row robot 0.6 above a wall under a row of robots: with the virtual points its
+    target is sqrt(3)/2 above the wall; without them only the robot-robot triangles above it
+    count, and those hold it where the lattice of robots puts it."""
+    height = 0.6
+    # Row neighbours at +-d_u, the row above at sqrt(3)/2 over them: two robot triangles above
+    # the robot's site (the wall is 0.6 below it, so the sites below are the border's).
+    neighbours = [(-1.0, 0.0), (1.0, 0.0), (-0.5, SQRT3 / 2), (0.5, SQRT3 / 2)]
+    view = perception(neighbours, feet=[(0.0, -height)], tangents=[0.0])
+    borders = law_module.border_lines(view, PARAMS)
+    fit = law_module.fit_lattice(view.neighbours.positions, borders, PARAMS)
+    sites = law_module.survey(fit, view.neighbours.positions, borders, PARAMS)
+    with_points = law_module.triangle_target(0, sites, view.neighbours.positions, borders,
+                                             PARAMS)
+    without = law_module.triangle_target(0, sites, view.neighbours.positions, borders,
+                                         law_module.LatticeParams(wall_points=False))
+    # With them: the two wall triangles pull the mean apex toward sqrt(3)/2 over the wall.
+    assert len(with_points.pairs) == 6
+    assert with_points.target[1] > 0.05  # up, away from a wall nearer than sqrt(3)/2
+    # Without them: only the three triangles of robots; their apexes are the robot's own site.
+    assert len(without.pairs) == 3
+    np.testing.assert_allclose(without.target, [0.0, 0.0], atol=1e-9)
+    assert all(member is not None for pair in without.pairs for member in pair)
+
+
 def test_p_v_is_the_paper_midpoint_projected_on_the_wall() -> None:
     line = law_module.BorderLine(np.array([0.0, -0.9]), 0.0, 0.9, True)
     robot, neighbour = np.zeros(2), np.array([1.0, 0.0])

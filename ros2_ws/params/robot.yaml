@@ -46,6 +46,7 @@
       still_motion: 0.005           # d_u/step: a neighbour filtered as moving less is still
       fluid_jitter: 0.2             # d_u: a fluid robot's random drift
       nucleation_steps: 300         # steps with no border and < 2 still robots in view: anchor anyway
+      wall_points: true             # border sites give virtual points p_v (false: they only bound)
     # The paper's law (core/paper_law.py, PaperParams).
     paper:
       equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i

@@ -139,6 +139,10 @@ class LatticeParams:
         nucleation_steps: a fluid robot that has seen neither a border nor two still robots
             for this many steps anchors where it is (a swarm with no border in sight must start
             somewhere).
+        wall_points: a border site next to the robot's site gives the paper's virtual point
+            p_v, one corner of a triangle round it; False: a border only bounds the sites, and
+            every triangle is of robots alone (``docs/algorithm_default_law.md``, "A grain
+            that holds its direction").
     """
 
     spacing: float = 1.0
@@ -168,6 +172,7 @@ class LatticeParams:
     still_motion: float = 0.005
     fluid_jitter: float = 0.2
     nucleation_steps: int = 300
+    wall_points: bool = True
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
@@ -515,7 +520,7 @@ def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[
             robot = int(occupant[k])
             if robot >= 0:
                 member = points[robot]
-            elif border[k] >= 0:
+            elif border[k] >= 0 and params.wall_points:
                 member = borders[border[k]].project(sites.positions[k])[0]
         ring.append(member)
         ring_xy.append(None if member is None else tuple(member.tolist()))
