@@ -201,8 +201,8 @@ def test_without_wall_points_a_wall_only_bounds_the_sites() -> None:
     target is sqrt(3)/2 above the wall; without them only the robot-robot triangles above it
     count, and those hold it where the lattice of robots puts it."""
     height = 0.6
-    # Row neighbours at +-d_u, the row above at sqrt(3)/2 over them: two robot triangles above
-    # the robot's site (the wall is 0.6 below it, so the sites below are the border's).
+    # Row neighbours at +-d_u, the row above at sqrt(3)/2 over them: three robot triangles on
+    # the robot's site (the wall is 0.6 below it, so the two sites below are the border's).
     neighbours = [(-1.0, 0.0), (1.0, 0.0), (-0.5, SQRT3 / 2), (0.5, SQRT3 / 2)]
     view = perception(neighbours, feet=[(0.0, -height)], tangents=[0.0])
     borders = law_module.border_lines(view, PARAMS)

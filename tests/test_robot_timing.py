@@ -29,9 +29,9 @@ def test_the_split_counts_only_the_steps_after_the_start_up_ones() -> None:
     assert 9.9 <= split["core_ms"] <= 12.0
     assert split["core_ms"] <= split["main_ms"] + 0.05
     # The process's CPU comes from os.times, in clock ticks (10 ms on Linux): each end of the
-    # count may be a tick short, 2 ticks over the 10 steps.
+    # count may be a tick short: 2 ticks over the counted steps.
     tick_ms = 1e3 / os.sysconf("SC_CLK_TCK")
-    assert split["main_ms"] <= split["process_ms"] + 2 * tick_ms / 10 + 0.05
+    assert split["main_ms"] <= split["process_ms"] + 2 * tick_ms / split["steps"] + 0.05
     assert split["process_ms"] < 15.0  # the 200 ms (20 ms a step) after the last are left out
 
 
