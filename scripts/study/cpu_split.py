@@ -40,7 +40,7 @@ def main() -> int:
               f"threads {middleware:.3f}")
         print("  in the callbacks: " + ", ".join(
             f"{part} {split[part + '_ms']:.3f}"
-            for part in robot_timing.PARTS[1:]))
+            for part in robot_timing.CALLBACK_PARTS))
     return 0
 
 

@@ -33,8 +33,10 @@ from pathlib import Path
 
 _SKIP = 20  # steps before the accounting starts
 _PREFIX = "cpu split: "
-# What the callbacks time: all of them, then their parts (the module docstring says which).
-PARTS = ("callbacks", "core", "read", "publish", "watchdog", "encode")
+# The parts inside the two callbacks (the module docstring says what each holds), and every
+# timed part: the callbacks as a whole, then those.
+CALLBACK_PARTS = ("core", "read", "publish", "watchdog", "encode")
+PARTS = ("callbacks", *CALLBACK_PARTS)
 
 
 class _Account:
