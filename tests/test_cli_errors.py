@@ -59,3 +59,16 @@ def test_a_missing_scenario_file(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert "no_such_scenario: no such file or shipped scenario" in result.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_bad_params_file_is_one_line_and_nothing_starts(tmp_path: Path) -> None:
+    params = tmp_path / "mine.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    lattice: {front_snp: 0.0}\n")
+    result = _swarm_run(tmp_path, "--scenario", _scenario(tmp_path, GOOD),
+                        "--params-file", str(params))
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith(f"swarm run: robot parameters: --params-file {params}: "
+                               "unknown parameter lattice.front_snp"), lines[0]
+    assert not (tmp_path / "run").exists()

@@ -148,6 +148,9 @@ def parser() -> argparse.ArgumentParser:
                      help="bring the link back this many wall s after the cut (default: never)")
     run.add_argument("--robots-per-process", type=int, metavar="K",
                      help="K robot nodes in each robot process, one executor (default: 1)")
+    run.add_argument("--params-file", type=Path, metavar="FILE",
+                     help="robot parameters over ros2_ws/params/robot.yaml: a ROS 2 params "
+                          "file (/**: ros__parameters: ...), e.g. lattice: {front_snap: 0.0}")
     run.add_argument("--robot-kind", choices=["robot", "echo", "timed", "timed-echo"],
                      help=argparse.SUPPRESS)
     run.set_defaults(handler=_run)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from swarm_cli import analysis, faults, hosts
+from swarm_cli import analysis, faults, hosts, params_file
 from swarm_cli.procs import ProcessSet, describe_exit
 from swarm_cli.schedule import FaultSchedule
 from swarm_cli.supervisor import Supervisor
@@ -87,6 +87,7 @@ class RunOptions:
     restore_after: float | None = None
     robot_kind: str = "robot"  # "echo": trivial robots that only answer (scripts/swarm bench)
     robots_per_process: int = 1  # K robot nodes per process (packed mode)
+    params_file: Path | None = None  # robot parameters over the defaults (swarm_cli.params_file)
 
 
 def check_options(options: RunOptions) -> None:
@@ -143,8 +144,12 @@ def load_run_scenario(options: RunOptions) -> tuple[Path, Scenario]:
 
 
 def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
-    """The robot node's parameters: defaults file, then what the scenario fixes, then flags."""
+    """The robot node's parameters: defaults file, then ``--params-file``, then what the
+    scenario fixes and the flags (which the params file may not set)."""
     values = yaml.safe_load((PARAMS / "robot.yaml").read_text())["/**"]["ros__parameters"]
+    if options.params_file is not None:
+        values = params_file.merged(values, params_file.read_overrides(options.params_file,
+                                                                       values))
     values.update(spacing=scenario.spacing, sensing_radius=scenario.sensing.radius,
                   # The robot's filter needs a non-zero sensor model even when the world's is.
                   range_noise=max(scenario.sensing.range_noise, 0.01),
@@ -516,6 +521,7 @@ def _run(options: RunOptions, held: list) -> int:
              "discovery_seconds": round(discovery_seconds, 1) if discovery_seconds else None,
              "restarts": restarts, "robot_kind": options.robot_kind,
              "robots_per_process": options.robots_per_process,
+             "params_file": str(options.params_file) if options.params_file else None,
              "finish_reason": final_status.get("finish_reason", "interrupted"),
              "unclean_exits": unclean,
              "faults": {"fail": scenario.faults.fail, "replace": scenario.faults.replace,
