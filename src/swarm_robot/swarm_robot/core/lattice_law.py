@@ -553,6 +553,11 @@ class LatticeLaw:
     Memory: the site it has committed to move to (body frame, carried through its own motion)
     and for how long, the site it last drifted away from (carried too), whether it is resting
     (the hysteresis of :meth:`_settle`), and whether it is anchored (rule 0).
+
+    Attributes:
+        anchored_by: which of rule 0's anchors anchored the robot: "border", "triangle" (two
+            still neighbours) or "nucleation" (``nucleation_steps`` alone); None while fluid.
+            For inspection only (``scripts/study/anchoring.py``): the law never reads it.
     """
 
     name = "lattice"
@@ -568,6 +573,7 @@ class LatticeLaw:
         self._drifted_from: np.ndarray | None = None
         self._resting = False
         self._anchored = False
+        self.anchored_by: str | None = None
         self._lonely = 0  # steps fluid with neither a border nor two still robots in view
         # Direction of a fluid robot's drift, radians, body frame (turned with the robot, so
         # that it stays one direction in the world).
@@ -618,15 +624,20 @@ class LatticeLaw:
         alone (neither a border nor two still robots in view)."""
         du = self.params.spacing
         if any(line.distance < self.params.front_snap * du for line in borders):
+            self.anchored_by = "border"
             return True
         # One still robot is no lattice to join yet (a nucleus of one cannot be grown on).
         self._lonely = 0 if borders or np.count_nonzero(still_mask) >= 2 else self._lonely + 1
         if self._lonely >= self.params.nucleation_steps:
+            self.anchored_by = "nucleation"
             return True
         still = points[still_mask & (np.hypot(points[:, 0], points[:, 1]) < 1.2 * du)]
         if still.shape[0] < 2:
             return False
-        return bool(np.any(np.triu(cdist(still, still) < 1.2 * du, 1)))
+        if np.any(np.triu(cdist(still, still) < 1.2 * du, 1)):
+            self.anchored_by = "triangle"
+            return True
+        return False
 
     def _flow(self, points: np.ndarray, still_mask: np.ndarray,
               borders: list[BorderLine]) -> Decision:
