@@ -45,6 +45,11 @@ def test_nested_and_dotted_settings_reach_the_robot_with_their_declared_types(
     assert params.lattice_settings.wall_points is False
 
 
+def test_every_robot_node_may_be_addressed_by_its_name_in_any_namespace(tmp_path: Path) -> None:
+    path = _file(tmp_path, {"/**/robot": {"ros__parameters": {"lattice.move_gain": 3}}})
+    assert read_overrides(path, DEFAULTS) == {"lattice": {"move_gain": 3}}
+
+
 def test_without_a_params_file_the_parameters_are_the_defaults() -> None:
     options = RunOptions(scenario="flat", robots=4)
     _, scenario = load_run_scenario(options)
@@ -72,7 +77,9 @@ def test_merging_leaves_the_defaults_as_they_were() -> None:
      "lattice.growth: expected bool like its default True, got 1"),
     ({"/**": {"ros__parameters": {"dead_band": "small"}}},
      "dead_band: expected float like its default 0.002, got 'small'"),
-    ({"world": {"ros__parameters": {"gain": 1.0}}}, "node 'world': robot parameters go under"),
+    ({"world": {"ros__parameters": {"gain": 1.0}}}, "node 'world': the file is for every robot"),
+    ({"/robot_3/robot": {"ros__parameters": {"gain": 1.0}}},
+     "node '/robot_3/robot': the file is for every robot, under /** or /**/robot"),
     ({"/**": {"gain": 1.0}}, "/**: expected only a ros__parameters mapping"),
     ("/**: {ros__parameters: {gain: [1\n", "line 2: not valid YAML"),
 ])

@@ -1,9 +1,10 @@
 """``swarm run --params-file``: robot parameters a user sets over the shipped defaults.
 
 The file is a ROS 2 parameters file, as ``ros2_ws/params/robot.yaml`` is (and as
-``ros2 run ... --ros-args --params-file`` takes one): a node name (``/**`` or ``robot_node``)
-over ``ros__parameters``, holding any subset of the robot node's parameters. A law's settings
-nest under the law (``lattice: {front_snap: 0.0}``) or are dotted (``lattice.front_snap: 0.0``).
+``ros2 run ... --ros-args --params-file`` takes one): ``/**`` or ``/**/robot`` (every robot
+node, whatever its namespace) over ``ros__parameters``, holding any subset of the robot node's
+parameters. A law's settings nest under the law (``lattice: {front_snap: 0.0}``) or are dotted
+(``lattice.front_snap: 0.0``).
 
 What the scenario fixes (d_u, the sensor, the speed limits), what a flag sets (``--law``,
 ``--raw``) and the per-robot seed cannot be set here: the file would silently lose, so it is
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import yaml
 
+from swarm_msgs_py import names
 from swarm_robot.core.robot import LAW_SETTINGS, law_settings
 
 # Robot parameters a params file may not set, and where each one comes from instead.
@@ -31,7 +33,8 @@ FIXED_ELSEWHERE = {
     "filtered": "--raw",
     "seed": "the orchestrator (one per robot)",
 }
-_NODE_NAMES = ("/**", "robot_node", "/robot_node")
+# The keys that address every robot node (each is /robot_<k>/robot): one file serves them all.
+_NODE_KEYS = ("/**", f"/**/{names.ROBOT_NODE}")
 
 
 class ParamsFileError(ValueError):
@@ -55,12 +58,12 @@ def read_overrides(path: Path, defaults: dict) -> dict:
         line = f"line {mark.line + 1}: " if mark is not None else ""
         raise ParamsFileError(f"{where}: {line}not valid YAML") from None
     if not isinstance(raw, dict) or len(raw) != 1:
-        raise ParamsFileError(f"{where}: expected one node entry ({' or '.join(_NODE_NAMES[:2])})"
-                              f" holding ros__parameters")
+        raise ParamsFileError(f"{where}: expected one node entry ({' or '.join(_NODE_KEYS)}) "
+                              f"holding ros__parameters")
     (node, body), = raw.items()
-    if node not in _NODE_NAMES:
-        raise ParamsFileError(f"{where}: node {node!r}: robot parameters go under "
-                              f"{' or '.join(_NODE_NAMES[:2])}")
+    if node not in _NODE_KEYS:
+        raise ParamsFileError(f"{where}: node {node!r}: the file is for every robot, under "
+                              f"{' or '.join(_NODE_KEYS)}")
     if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict) \
             or len(body) != 1:
         raise ParamsFileError(f"{where}: {node}: expected only a ros__parameters mapping")
