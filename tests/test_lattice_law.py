@@ -412,22 +412,22 @@ def test_growth_a_border_in_first_row_range_anchors_at_once() -> None:
     robot = law(growth=True)
     assert robot.anchored_by is None
     robot.decide(grown([(3.0, 0.0)], MOVING, feet=[(0.0, -1.0)], tangents=[0.0]))
-    assert robot._anchored and robot.anchored_by == "border"
+    assert robot.anchored and robot.anchored_by == "border"
 
 
 def test_growth_two_still_neighbours_forming_a_triangle_anchor() -> None:
     pair = [(1.0, 0.0), (0.5, SQRT3 / 2)]
     moving = law(growth=True)
     decision = moving.decide(grown(pair, MOVING))
-    assert not moving._anchored and decision.mode == "fluid" and moving.anchored_by is None
+    assert not moving.anchored and decision.mode == "fluid" and moving.anchored_by is None
     apart = law(growth=True)  # still, but not adjacent to each other: no triangle
     apart.decide(grown([(1.0, 0.0), (-1.0, 0.0)], STILL))
-    assert not apart._anchored
+    assert not apart.anchored
     still = law(growth=True)
     decision = still.decide(grown(pair, STILL))
-    assert still._anchored and decision.mode != "fluid" and still.anchored_by == "triangle"
+    assert still.anchored and decision.mode != "fluid" and still.anchored_by == "triangle"
     still.decide(grown(pair, MOVING))
-    assert still._anchored, "anchoring is for good"
+    assert still.anchored, "anchoring is for good"
 
 
 def test_growth_a_robot_alone_nucleates_after_nucleation_steps() -> None:
@@ -436,9 +436,9 @@ def test_growth_a_robot_alone_nucleates_after_nucleation_steps() -> None:
     robot = law(growth=True, nucleation_steps=3)
     for _ in range(2):
         robot.decide(grown([(1.0, 0.0), (-1.0, 0.3)], [STILL, MOVING]))
-        assert not robot._anchored and robot.anchored_by is None
+        assert not robot.anchored and robot.anchored_by is None
     robot.decide(grown([(1.0, 0.0), (-1.0, 0.3)], [STILL, MOVING]))
-    assert robot._anchored and robot.anchored_by == "nucleation"
+    assert robot.anchored and robot.anchored_by == "nucleation"
 
 
 def test_growth_a_fluid_robot_heads_for_the_free_apex_with_most_still_robots() -> None:

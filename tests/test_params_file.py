@@ -8,8 +8,13 @@ from pathlib import Path
 import pytest
 import yaml
 
-from swarm_cli.params_file import ParamsFileError, merged, read_overrides
-from swarm_cli.run import RunOptions, load_run_scenario, robot_parameters
+from swarm_cli.params_file import FIXED_ELSEWHERE, ParamsFileError, merged, read_overrides
+from swarm_cli.run import (
+    RunOptions,
+    fixed_robot_parameters,
+    load_run_scenario,
+    robot_parameters,
+)
 from swarm_robot.core.robot import NODE_ONLY_PARAMETERS, RobotParams
 
 REPO = Path(__file__).resolve().parents[1]
@@ -54,6 +59,14 @@ def test_without_a_params_file_the_parameters_are_the_defaults() -> None:
     options = RunOptions(scenario="flat", robots=4)
     _, scenario = load_run_scenario(options)
     assert robot_parameters(scenario, options)["lattice"] == DEFAULTS["lattice"]
+
+
+def test_a_params_file_refuses_exactly_what_the_run_sets_itself() -> None:
+    # Whatever the run sets after the file would silently win over it; the seed is set per
+    # robot when its process starts.
+    options = RunOptions(scenario="flat", robots=4)
+    _, scenario = load_run_scenario(options)
+    assert set(FIXED_ELSEWHERE) == {*fixed_robot_parameters(scenario, options), "seed"}
 
 
 def test_merging_leaves_the_defaults_as_they_were() -> None:

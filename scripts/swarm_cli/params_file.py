@@ -19,9 +19,9 @@ from pathlib import Path
 import yaml
 
 from swarm_msgs_py import names
-from swarm_robot.core.robot import LAW_SETTINGS, law_settings
 
-# Robot parameters a params file may not set, and where each one comes from instead.
+# Robot parameters a params file may not set, and where each one comes from instead: what
+# swarm_cli.run.fixed_robot_parameters sets, and the seed (tests/test_params_file.py).
 FIXED_ELSEWHERE = {
     "spacing": "the scenario's spacing",
     "sensing_radius": "the scenario's sensing.radius",
@@ -106,19 +106,24 @@ def _set(overrides: dict, name: str, value: object) -> None:
 
 
 def _typed(where: str, name: str, value: object, defaults: dict) -> object:
-    """``value`` as the type of parameter ``name``'s default, or ParamsFileError."""
+    """``value`` as the type of parameter ``name``'s default, or ParamsFileError.
+
+    The defaults file holds every parameter, each law's settings as a block, with the core's
+    values and types (``tests/test_robot_params.py``), so it alone says what is known.
+    """
     law, dot, setting = name.partition(".")
     if name in FIXED_ELSEWHERE:
         raise ParamsFileError(f"{where}: {name} is not a robot setting here: it comes from "
                               f"{FIXED_ELSEWHERE[name]}")
     if dot:
-        known = law_settings(law) if law in LAW_SETTINGS else None
-        if known is None or setting not in known:
-            choices = ", ".join(known) if known is not None else ", ".join(LAW_SETTINGS)
-            raise ParamsFileError(f"{where}: unknown parameter {name} (known "
-                                  f"{'settings of ' + law if known is not None else 'laws'}: "
-                                  f"{choices})")
-        default = known[setting]
+        laws = [key for key, block in defaults.items() if isinstance(block, dict)]
+        if law not in laws:
+            raise ParamsFileError(f"{where}: unknown parameter {name} (known laws: "
+                                  f"{', '.join(laws)})")
+        if setting not in defaults[law]:
+            raise ParamsFileError(f"{where}: unknown parameter {name} (known settings of {law}: "
+                                  f"{', '.join(defaults[law])})")
+        default = defaults[law][setting]
     else:
         if name not in defaults or isinstance(defaults[name], dict):
             choices = ", ".join(sorted(k for k in defaults if k not in FIXED_ELSEWHERE))

@@ -150,15 +150,20 @@ def robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
     if options.params_file is not None:
         values = params_file.merged(values, params_file.read_overrides(options.params_file,
                                                                        values))
-    values.update(spacing=scenario.spacing, sensing_radius=scenario.sensing.radius,
-                  # The robot's filter needs a non-zero sensor model even when the world's is.
-                  range_noise=max(scenario.sensing.range_noise, 0.01),
-                  bearing_noise=max(scenario.sensing.bearing_noise, 0.002),
-                  max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate,
-                  law=options.law, filtered=options.filtered)
+    values.update(fixed_robot_parameters(scenario, options))
     # Fail here, with the field's own message, rather than in 100 robot processes.
     RobotParams(**{k: v for k, v in values.items() if k not in NODE_ONLY_PARAMETERS})
     return values
+
+
+def fixed_robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
+    """The robot parameters the scenario and the flags set, over any file."""
+    return dict(spacing=scenario.spacing, sensing_radius=scenario.sensing.radius,
+                # The robot's filter needs a non-zero sensor model even when the world's is.
+                range_noise=max(scenario.sensing.range_noise, 0.01),
+                bearing_noise=max(scenario.sensing.bearing_noise, 0.002),
+                max_speed=scenario.body.max_speed, max_turn_rate=scenario.body.max_turn_rate,
+                law=options.law, filtered=options.filtered)
 
 
 def world_parameters(scenario_path: Path, scenario: Scenario, options: RunOptions,

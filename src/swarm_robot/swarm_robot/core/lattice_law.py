@@ -555,9 +555,9 @@ class LatticeLaw:
     (the hysteresis of :meth:`_settle`), and whether it is anchored (rule 0).
 
     Attributes:
-        anchored_by: which of rule 0's anchors anchored the robot: "border", "triangle" (two
-            still neighbours) or "nucleation" (``nucleation_steps`` alone); None while fluid.
-            For inspection only (``scripts/study/anchoring.py``): the law never reads it.
+        anchored_by: which of rule 0's anchors anchored the robot, for good: "border",
+            "triangle" (two still neighbours) or "nucleation" (``nucleation_steps`` alone);
+            None while fluid (``scripts/study/anchoring.py`` counts them).
     """
 
     name = "lattice"
@@ -572,7 +572,6 @@ class LatticeLaw:
         # it to the other, each side seeing more robots beyond the other.
         self._drifted_from: np.ndarray | None = None
         self._resting = False
-        self._anchored = False
         self.anchored_by: str | None = None
         self._lonely = 0  # steps fluid with neither a border nor two still robots in view
         # Direction of a fluid robot's drift, radians, body frame (turned with the robot, so
@@ -587,7 +586,7 @@ class LatticeLaw:
             self._claim = F @ self._claim + offset
         if self._drifted_from is not None:
             self._drifted_from = F @ self._drifted_from + offset
-        if self.params.growth and not self._anchored:  # fluid: keep the drift's direction
+        if self.params.growth and not self.anchored:  # fluid: keep the drift's direction
             self._drift += math.atan2(F[1, 0], F[0, 0])
 
     def decide(self, perception: Perception) -> Decision:
@@ -597,10 +596,10 @@ class LatticeLaw:
         motion = perception.neighbours.motion
         # Without an estimate of the neighbours' motion (raw readings) nobody can be seen to
         # be still, and a robot would stay fluid for ever: the law is then the plain one.
-        if params.growth and not self._anchored and motion is not None:
+        if params.growth and not self.anchored and motion is not None:
             still = motion < params.still_motion * params.spacing
-            self._anchored = self._anchors(points, still, borders)
-            if not self._anchored:
+            self.anchored_by = self._anchor(points, still, borders)
+            if not self.anchored:
                 return self._flow(points, still, borders)
         fit = fit_lattice(points, borders, params)
         if fit is None:
@@ -617,27 +616,28 @@ class LatticeLaw:
             return Decision(triangles.target, s1, s2, mode, hold=True)
         return self._settle(triangles, perception.neighbours.sigmas)
 
-    def _anchors(self, points: np.ndarray, still_mask: np.ndarray,
-                 borders: list[BorderLine]) -> bool:
-        """A border in first-row range, or two still neighbours within 1.2 d_u of the robot
-        and of each other (a triangle of the lattice already grown), or ``nucleation_steps``
-        alone (neither a border nor two still robots in view)."""
+    @property
+    def anchored(self) -> bool:
+        """Whether rule 0 has anchored the robot (then for good)."""
+        return self.anchored_by is not None
+
+    def _anchor(self, points: np.ndarray, still_mask: np.ndarray,
+                borders: list[BorderLine]) -> str | None:
+        """The anchor this step offers, if any: "border" (one in first-row range),
+        "nucleation" (``nucleation_steps`` with neither a border nor two still robots in view)
+        or "triangle" (two still neighbours within 1.2 d_u of the robot and of each other: a
+        triangle of the lattice already grown)."""
         du = self.params.spacing
         if any(line.distance < self.params.front_snap * du for line in borders):
-            self.anchored_by = "border"
-            return True
+            return "border"
         # One still robot is no lattice to join yet (a nucleus of one cannot be grown on).
         self._lonely = 0 if borders or np.count_nonzero(still_mask) >= 2 else self._lonely + 1
         if self._lonely >= self.params.nucleation_steps:
-            self.anchored_by = "nucleation"
-            return True
+            return "nucleation"
         still = points[still_mask & (np.hypot(points[:, 0], points[:, 1]) < 1.2 * du)]
-        if still.shape[0] < 2:
-            return False
-        if np.any(np.triu(cdist(still, still) < 1.2 * du, 1)):
-            self.anchored_by = "triangle"
-            return True
-        return False
+        if still.shape[0] >= 2 and np.any(np.triu(cdist(still, still) < 1.2 * du, 1)):
+            return "triangle"
+        return None
 
     def _flow(self, points: np.ndarray, still_mask: np.ndarray,
               borders: list[BorderLine]) -> Decision:
