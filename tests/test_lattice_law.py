@@ -244,6 +244,45 @@ def test_a_wall_aligns_the_fit_of_a_first_row_robot() -> None:
     assert below[1] == pytest.approx(-0.9, abs=1e-9)
 
 
+def test_a_bend_bounds_the_sites_but_does_not_steer_the_rows() -> None:
+    """The same first-row robot as above, its wall seen to turn (a bowl or an obstacle): with
+    ``bend_turn`` set, a wall turning faster is a bend. It neither snaps nor aligns the rows,
+    which keep the neighbours' tilt, and gives no virtual points; its sites stay the border's.
+    One turning slower, or not seen to turn (NaN), still steers."""
+    tilt = math.radians(8.0)
+    neighbours = [rotation(tilt) @ np.array([x, 0.0]) for x in (-1.0, 1.0)]
+    params = law_module.LatticeParams(bend_turn=0.1)
+
+    def fit_with(turn: float):
+        view = perception(neighbours, feet=[(0.0, -0.9)], tangents=[0.0])
+        view = Perception(view.neighbours, BorderEstimate(
+            view.border.feet, view.border.tangents, view.border.distances, np.array([turn])))
+        borders = law_module.border_lines(view, params)
+        return borders, law_module.fit_lattice(view.neighbours.positions, borders, params)
+
+    for turn in (0.05, -0.05, math.nan):
+        borders, fit = fit_with(turn)
+        assert not borders[0].bend and fit.aligned is not None
+        assert math.atan2(fit.basis[1, 0], fit.basis[0, 0]) == pytest.approx(0.0, abs=1e-12)
+    for turn in (0.2, -0.6):
+        borders, fit = fit_with(turn)
+        assert borders[0].bend and fit.aligned is None
+        # The bonds' 8 degrees, pulled by a tenth of the border's weight toward 0 at most.
+        rows = math.atan2(fit.basis[1, 0], fit.basis[0, 0])
+        assert math.radians(6.0) < rows <= tilt + 1e-12
+        sites = law_module.survey(fit, np.asarray(neighbours), borders, params)
+        assert np.any(sites.border >= 0)  # the border still owns the sites next to it
+        triangles = law_module.triangle_target(0, sites, np.asarray(neighbours), borders,
+                                               params)
+        assert all(member is not None for pair in triangles.pairs for member in pair)
+        assert len(triangles.pairs) == 0  # two robots in a row form no triangle on their own
+    # Off: no border is a bend, whatever it turns.
+    view = perception(neighbours, feet=[(0.0, -0.9)], tangents=[0.0])
+    view = Perception(view.neighbours, BorderEstimate(
+        view.border.feet, view.border.tangents, view.border.distances, np.array([5.0])))
+    assert not law_module.border_lines(view, law_module.LatticeParams(bend_turn=0.0))[0].bend
+
+
 def test_the_mean_apex_is_unbiased_under_noise_where_one_nearest_pair_is_not() -> None:
     """The robot on its site, the six neighbours seen with 5% noise, many times.
 

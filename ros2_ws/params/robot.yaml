@@ -47,6 +47,8 @@
       fluid_jitter: 0.2             # d_u: a fluid robot's random drift
       nucleation_steps: 300         # steps with no border and < 2 still robots in view: anchor anyway
       wall_points: true             # border sites give virtual points p_v (false: they only bound)
+      bend_turn: 0.15               # rad per d_u of own motion along it: a border turning faster is a bend (0: none)
+      bend_weight: 0.1              # a bend's pull on the fit, against a straight border's
     # The paper's law (core/paper_law.py, PaperParams).
     paper:
       equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i

@@ -383,11 +383,21 @@ class BorderEstimate:
         feet: (m, 2) nearest border point of each ring seen, metres.
         tangents: (m,) border direction at that point, radians, free space on its left.
         distances: (m,) distance from the robot to that point, metres.
+        turns: (m,) how fast the border's direction turns as the robot moves along it,
+            radians per metre of the robot's own motion along the tangent (+ where the border
+            bends toward the free space, as a bowl does; - round an obstacle; 0 for a straight
+            wall): the slowest turn its readings allow (:meth:`TurnRate.least`), so 0 until
+            it has moved along that border far enough to tell, NaN before it moved at all.
     """
 
     feet: np.ndarray
     tangents: np.ndarray
     distances: np.ndarray
+    turns: np.ndarray | None = None
+
+    def turn_rates(self) -> np.ndarray:
+        """``turns``, all NaN when not estimated (raw readings, hand-made estimates)."""
+        return self.turns if self.turns is not None else np.full(self.distances.size, np.nan)
 
     def __len__(self) -> int:
         return int(self.distances.size)
@@ -397,16 +407,81 @@ class BorderEstimate:
         return int(np.argmin(self.distances)) if self.distances.size else None
 
 
-class _BorderTrack:
-    __slots__ = ("kf", "misses")
+class TurnRate:
+    """Least-squares slope of a border's direction against the robot's motion along it.
 
-    def __init__(self, distance: float, tangent: float, R: np.ndarray) -> None:
+    Each reading is a sample (slide, direction): the robot's own motion along the border since
+    some start (metres) and the border's direction read then, in the frame the robot had at
+    that start (radians; unwrapped here). Every reading counts, so a robot that moved once and
+    then stood still keeps averaging the noise of the two places down. The slope is dtheta/ds
+    in radians per metre of the robot's motion: for a robot at distance d from a circle of
+    radius R, 1/(R - d) inside it (a bowl) and -1/(R + d) outside it (an obstacle).
+    """
+
+    __slots__ = ("noise", "_count", "_mean_s", "_mean_t", "_sxx", "_sxy",
+                 "_last")
+
+    def __init__(self, noise: float) -> None:
+        self.noise = noise  # sigma of one direction reading, radians
+        self._count = 0
+        self._mean_s = self._mean_t = self._sxx = self._sxy = 0.0
+        self._last = 0.0
+
+    def add(self, slide: float, direction: float) -> None:
+        """One reading: slide in metres, direction in radians."""
+        if self._count:
+            direction = self._last + wrap(direction - self._last)
+        self._last = direction
+        # Welford's running moments: thousands of readings at nearly one slide.
+        self._count += 1
+        ds = slide - self._mean_s
+        self._mean_s += ds / self._count
+        self._mean_t += (direction - self._mean_t) / self._count
+        self._sxx += ds * (slide - self._mean_s)
+        self._sxy += ds * (direction - self._mean_t)
+
+    def error(self) -> float:
+        """Standard error of the slope, radians per metre (inf before the robot moved)."""
+        return self.noise / math.sqrt(self._sxx) if self._sxx > 0.0 else math.inf
+
+    def rate(self) -> float:
+        """The slope, radians per metre; NaN before the robot moved along the border."""
+        return self._sxy / self._sxx if self._sxx > 0.0 else math.nan
+
+    def least(self, sigmas: float = 3.0, spread: float = 0.01) -> float:
+        """The slope shrunk toward 0 by ``sigmas`` standard errors (0 where that crosses 0):
+        the slowest turn the readings allow. 0 while the slides' sum of squared deviations is
+        below ``spread`` (m^2), NaN before the robot moved along the border.
+
+        A robot tests this every step, so a 2-sigma bound would be crossed by noise alone
+        now and then (two readings a few millimetres apart already give a slope); 3 sigmas
+        and a spread of 10 cm keep a straight wall straight. An obstacle of radius d_u then
+        shows after some 20 cm of motion along it, a bowl of radius 14 d_u after a metre or
+        two.
+        """
+        if not self._sxx > 0.0:
+            return math.nan
+        if self._sxx < spread:
+            return 0.0
+        rate = self._sxy / self._sxx
+        return math.copysign(max(abs(rate) - sigmas * self.error(), 0.0), rate)
+
+
+class _BorderTrack:
+    __slots__ = ("kf", "misses", "heading", "slide", "turn")
+
+    def __init__(self, distance: float, tangent: float, R: np.ndarray, noise: float) -> None:
         kf = KalmanFilter(dim_x=2, dim_z=2)
         kf.x = np.array([[distance], [tangent]])
         kf.P = R.copy()
         kf.H = np.eye(2)
         self.kf = kf
         self.misses = 0
+        # The robot's own rotation (radians) and motion along the border (metres) since the
+        # track began: its odometry, all a robot has to tell a straight wall from a bend.
+        self.heading = 0.0
+        self.slide = 0.0
+        self.turn = TurnRate(noise)
 
     def foot(self) -> np.ndarray:
         distance, tangent = self.kf.x[0, 0], self.kf.x[1, 0]
@@ -443,6 +518,8 @@ class BorderTracker:
             track.kf.Q = np.array([[(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2, 0.0],
                                    [0.0, (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]])
             track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=_EYE2, F=_EYE2)
+            track.heading += ego.dtheta
+            track.slide += math.cos(tangent) * ego.dx + math.sin(tangent) * ego.dy
         unmatched = list(range(len(self._tracks)))
         for foot, tangent in zip(feet, tangents):
             distance = math.hypot(foot[0], foot[1])
@@ -454,7 +531,7 @@ class BorderTracker:
                 if gap < best_gap:
                     best, best_gap = index, gap
             if best is None:
-                self._tracks.append(_BorderTrack(distance, tangent, R))
+                self._tracks.append(_BorderTrack(distance, tangent, R, params.bearing_noise))
                 continue
             unmatched.remove(best)
             track = self._tracks[best]
@@ -466,6 +543,9 @@ class BorderTracker:
             z = np.array([[distance], [predicted + wrap(tangent - predicted)]])
             track.kf.R = R  # as the filter's own: filterpy skips its isscalar check
             track.kf.update(z)
+            # The raw reading, not the filter's estimate: the filter assumes a straight border
+            # and would lag behind a bend by as much as it smooths.
+            track.turn.add(track.slide, tangent + track.heading)
             track.kf.x[1, 0] = wrap(track.kf.x[1, 0])
             track.misses = 0
         for index in unmatched:
@@ -476,4 +556,5 @@ class BorderTracker:
             return BorderEstimate(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
         return BorderEstimate(np.array([t.foot() for t in self._tracks]),
                               np.array([t.kf.x[1, 0] for t in self._tracks]),
-                              np.array([max(t.kf.x[0, 0], 0.0) for t in self._tracks]))
+                              np.array([max(t.kf.x[0, 0], 0.0) for t in self._tracks]),
+                              np.array([t.turn.least() for t in self._tracks]))

@@ -143,6 +143,11 @@ class LatticeParams:
             p_v, one corner of a triangle round it; False: a border only bounds the sites, and
             every triangle is of robots alone (``docs/algorithm_default_law.md``, "A grain
             that holds its direction").
+        bend_turn: a border whose direction the robot has seen turn faster than this, in
+            radians per d_u of its own motion along it, is a bend: it bounds the sites but
+            does not steer the rows (no snap, no alignment, no virtual points, its weight in
+            the fit times ``bend_weight``). 0: no border is a bend.
+        bend_weight: a bend's weight in the orientation fit, relative to a straight border's.
     """
 
     spacing: float = 1.0
@@ -173,6 +178,8 @@ class LatticeParams:
     fluid_jitter: float = 0.2
     nucleation_steps: int = 300
     wall_points: bool = True
+    bend_turn: float = 0.15
+    bend_weight: float = 0.1
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
@@ -204,12 +211,14 @@ class BorderLine:
         distance: robot to foot, metres.
         front: True when no neighbour stands nearer to the foot than the robot: the robot is
             in the first row along this border.
+        bend: True when the robot has seen this border turn (``LatticeParams.bend_turn``).
     """
 
     foot: np.ndarray
     tangent: float
     distance: float
     front: bool
+    bend: bool = False
 
     def height(self, points: np.ndarray) -> np.ndarray:
         """Signed distance (metres) of points (m, 2) from the border line, + in free space."""
@@ -226,13 +235,18 @@ def border_lines(perception: Perception, params: LatticeParams) -> list[BorderLi
     points = perception.neighbours.positions
     border = perception.border
     lines = []
-    for foot, tangent, distance in zip(border.feet, border.tangents, border.distances):
+    # abs(NaN) > x is False: a border not yet seen to turn is taken as straight.
+    bends = (np.abs(border.turn_rates()) * params.spacing > params.bend_turn
+             if params.bend_turn > 0
+             else np.zeros(len(border), bool))
+    for foot, tangent, distance, bend in zip(border.feet, border.tangents, border.distances,
+                                             bends.tolist()):
         front = True
         if points.shape[0]:
             to_foot = np.hypot(points[:, 0] - foot[0], points[:, 1] - foot[1])
             front = not np.any(to_foot < distance - 0.1 * params.spacing)
         lines.append(BorderLine(np.asarray(foot, dtype=float), float(tangent), float(distance),
-                                front))
+                                front, bend))
     return lines
 
 
@@ -361,6 +375,8 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     total = bond_total
     for border in borders:
         weight = params.border_weight * math.exp(-(border.distance / (2.0 * du)) ** 2)
+        if border.bend:
+            weight *= params.bend_weight
         z += weight * max(1.0, bond_total) * np.exp(6j * border.tangent)
         total += weight * max(1.0, bond_total)
     theta = float(np.arctan2(z.imag, z.real) / 6.0)  # np.angle(z), without its wrapper
@@ -368,8 +384,8 @@ def fit_lattice(points: np.ndarray, borders: list[BorderLine], params: LatticePa
     # Rows along the nearest border when it is (nearly) a lattice direction; exactly along it
     # for a robot of its first row, which the border alone places.
     aligned = None
-    if borders:
-        border = min(borders, key=lambda b: b.distance)
+    border = min(borders, key=lambda b: b.distance) if borders else None
+    if border is not None and not border.bend:
         miss = _wrap_sixth(border.tangent - theta)
         if border.front and border.distance < params.front_snap * du:
             theta, aligned = border.tangent, border
@@ -520,7 +536,7 @@ def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[
             robot = int(occupant[k])
             if robot >= 0:
                 member = points[robot]
-            elif border[k] >= 0 and params.wall_points:
+            elif border[k] >= 0 and params.wall_points and not borders[border[k]].bend:
                 member = borders[border[k]].project(sites.positions[k])[0]
         ring.append(member)
         ring_xy.append(None if member is None else tuple(member.tolist()))
