@@ -47,7 +47,7 @@
       fluid_jitter: 0.2             # d_u: a fluid robot's random drift
       nucleation_steps: 300         # steps with no border and < 2 still robots in view: anchor anyway
       wall_points: true             # border sites give virtual points p_v (false: they only bound)
-      bend_turn: 0.15               # rad per d_u of own motion along it: a border turning faster is a bend (0: none)
+      bend_turn: 0.0                # rad per d_u of own motion along a border: one turning faster is a bend (0: none; 0.15 trips obstacles of radius ~d_u only)
       bend_weight: 0.1              # a bend's pull on the fit, against a straight border's
     # The paper's law (core/paper_law.py, PaperParams).
     paper:

@@ -178,7 +178,7 @@ class LatticeParams:
     fluid_jitter: float = 0.2
     nucleation_steps: int = 300
     wall_points: bool = True
-    bend_turn: float = 0.15
+    bend_turn: float = 0.0
     bend_weight: float = 0.1
 
     def __post_init__(self) -> None:
