@@ -199,6 +199,9 @@ class LatticeParams:
             raise ValueError("need 0 < stop_floor <= rest_floor")
         if not 0 < self.stop_sigmas <= self.rest_sigmas:
             raise ValueError("need 0 < stop_sigmas <= rest_sigmas")
+        for name in ("bend_turn", "bend_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
