@@ -16,7 +16,8 @@ from swarm_robot.core.estimator import BorderTracker, EgoMotion, EstimatorParams
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.sensing import NoiseModel, sense_border
 
-PARAMS = EstimatorParams(range_noise=0.10, bearing_noise=0.02, sensing_radius=2.5)
+PARAMS = EstimatorParams(range_noise=0.10, bearing_noise=0.02, sensing_radius=2.5,
+                         turn_rates=True)
 NOISE = NoiseModel(0.10, 0.02)
 
 
@@ -92,3 +93,14 @@ def test_the_turn_rate_is_the_least_squares_slope_and_unwraps() -> None:
     error = 0.02 / math.sqrt(np.sum((slides - slides.mean()) ** 2))
     assert turn.error() == pytest.approx(error)
     assert turn.least() == pytest.approx(turn.rate() - 3 * error)
+
+
+def test_the_border_filter_estimates_turns_only_for_a_law_that_reads_them() -> None:
+    from swarm_robot.core.robot import RobotParams
+
+    assert RobotParams(lattice={"bend_turn": 0.15}).estimator.turn_rates
+    assert not RobotParams().estimator.turn_rates  # bends are off by default
+    assert not RobotParams(law="paper", lattice={"bend_turn": 0.15}).estimator.turn_rates
+    tracker = BorderTracker(EstimatorParams())
+    estimate = tracker.step(np.array([[0.0, -0.9]]), np.array([0.0]), EgoMotion())
+    assert estimate.turns is None and math.isnan(estimate.turn_rates()[0])

@@ -64,6 +64,8 @@ class EstimatorParams:
         filtered: False gives raw readings (each step's detections, no memory): the paper's
             "non-filtered" curve of Fig. 9.
         miss_limit: steps a track survives without a matching detection.
+        turn_rates: estimate how fast each border turns (``BorderEstimate.turns``); off, the
+            border filter spends nothing on it and ``turns`` is None.
     """
 
     range_noise: float = 0.10
@@ -74,6 +76,7 @@ class EstimatorParams:
     adaptive: bool = True
     filtered: bool = True
     miss_limit: int = 3
+    turn_rates: bool = False
 
     def __post_init__(self) -> None:
         if self.range_noise < 0 or self.bearing_noise < 0:
@@ -388,6 +391,7 @@ class BorderEstimate:
             bends toward the free space, as a bowl does; - round an obstacle; 0 for a straight
             wall): the slowest turn its readings allow (:meth:`TurnRate.least`), so 0 until
             it has moved along that border far enough to tell, NaN before it moved at all.
+            None when not estimated (``EstimatorParams.turn_rates`` off, raw readings).
     """
 
     feet: np.ndarray
@@ -396,7 +400,7 @@ class BorderEstimate:
     turns: np.ndarray | None = None
 
     def turn_rates(self) -> np.ndarray:
-        """``turns``, all NaN when not estimated (raw readings, hand-made estimates)."""
+        """``turns``, all NaN when not estimated."""
         return self.turns if self.turns is not None else np.full(self.distances.size, np.nan)
 
     def __len__(self) -> int:
@@ -412,20 +416,35 @@ class TurnRate:
 
     Each reading is a sample (slide, direction): the robot's own motion along the border since
     some start (metres) and the border's direction read then, in the frame the robot had at
-    that start (radians; unwrapped here). Every reading counts, so a robot that moved once and
-    then stood still keeps averaging the noise of the two places down. The slope is dtheta/ds
-    in radians per metre of the robot's motion: for a robot at distance d from a circle of
-    radius R, 1/(R - d) inside it (a bowl) and -1/(R + d) outside it (an obstacle).
+    that start (radians; unwrapped here). :meth:`move` keeps that odometry (``heading``,
+    ``slide``) and :meth:`read` adds a reading taken in the current body frame. Every reading
+    counts, so a robot that moved once and then stood still keeps averaging the noise of the
+    two places down. The slope is dtheta/ds in radians per metre of the robot's motion: for a
+    robot at distance d from a circle of radius R, 1/(R - d) inside it (a bowl) and -1/(R + d)
+    outside it (an obstacle).
     """
 
-    __slots__ = ("noise", "_count", "_mean_s", "_mean_t", "_sxx", "_sxy",
+    __slots__ = ("noise", "heading", "slide", "_count", "_mean_s", "_mean_t", "_sxx", "_sxy",
                  "_last")
 
     def __init__(self, noise: float) -> None:
         self.noise = noise  # sigma of one direction reading, radians
+        # The robot's own rotation (radians) and motion along the border (metres) since the
+        # start: its odometry, all a robot has to tell a straight wall from a bend.
+        self.heading = 0.0
+        self.slide = 0.0
         self._count = 0
         self._mean_s = self._mean_t = self._sxx = self._sxy = 0.0
         self._last = 0.0
+
+    def move(self, along: float, dtheta: float) -> None:
+        """The robot moved ``along`` metres along the border and turned ``dtheta`` radians."""
+        self.slide += along
+        self.heading += dtheta
+
+    def read(self, direction: float) -> None:
+        """A reading of the border's direction, radians in the current body frame."""
+        self.add(self.slide, direction + self.heading)
 
     def add(self, slide: float, direction: float) -> None:
         """One reading: slide in metres, direction in radians."""
@@ -464,25 +483,22 @@ class TurnRate:
             return math.nan
         if self._sxx < spread:
             return 0.0
-        rate = self._sxy / self._sxx
+        rate = self.rate()
         return math.copysign(max(abs(rate) - sigmas * self.error(), 0.0), rate)
 
 
 class _BorderTrack:
-    __slots__ = ("kf", "misses", "heading", "slide", "turn")
+    __slots__ = ("kf", "misses", "turn")
 
-    def __init__(self, distance: float, tangent: float, R: np.ndarray, noise: float) -> None:
+    def __init__(self, distance: float, tangent: float, R: np.ndarray,
+                 turn: TurnRate | None) -> None:
         kf = KalmanFilter(dim_x=2, dim_z=2)
         kf.x = np.array([[distance], [tangent]])
         kf.P = R.copy()
         kf.H = np.eye(2)
         self.kf = kf
         self.misses = 0
-        # The robot's own rotation (radians) and motion along the border (metres) since the
-        # track began: its odometry, all a robot has to tell a straight wall from a bend.
-        self.heading = 0.0
-        self.slide = 0.0
-        self.turn = TurnRate(noise)
+        self.turn = turn  # None unless turn rates are asked for
 
     def foot(self) -> np.ndarray:
         distance, tangent = self.kf.x[0, 0], self.kf.x[1, 0]
@@ -509,7 +525,8 @@ class BorderTracker:
         translation = np.array([ego.dx, ego.dy])
         for track in self._tracks:
             distance, tangent = track.kf.x[0, 0], track.kf.x[1, 0]
-            inward = np.array([-math.sin(tangent), math.cos(tangent)])
+            cos, sin = math.cos(tangent), math.sin(tangent)
+            inward = np.array([-sin, cos])
             # Moving along the inward normal takes the robot away from the border.
             moved = float(inward @ translation)
             # The border does not move: only the robot's own motion blurs it. The small floor
@@ -519,8 +536,8 @@ class BorderTracker:
             track.kf.Q = np.array([[(_BORDER_Q_DISTANCE + 0.2 * ego.translation) ** 2, 0.0],
                                    [0.0, (_BORDER_Q_ANGLE + 0.3 * ego.translation) ** 2]])
             track.kf.predict(u=np.array([[moved], [-ego.dtheta]]), B=_EYE2, F=_EYE2)
-            track.heading += ego.dtheta
-            track.slide += math.cos(tangent) * ego.dx + math.sin(tangent) * ego.dy
+            if track.turn is not None:
+                track.turn.move(cos * ego.dx + sin * ego.dy, ego.dtheta)
         unmatched = list(range(len(self._tracks)))
         for foot, tangent in zip(feet, tangents):
             distance = math.hypot(foot[0], foot[1])
@@ -532,7 +549,8 @@ class BorderTracker:
                 if gap < best_gap:
                     best, best_gap = index, gap
             if best is None:
-                self._tracks.append(_BorderTrack(distance, tangent, R, params.bearing_noise))
+                turn = TurnRate(params.bearing_noise) if params.turn_rates else None
+                self._tracks.append(_BorderTrack(distance, tangent, R, turn))
                 continue
             unmatched.remove(best)
             track = self._tracks[best]
@@ -544,9 +562,10 @@ class BorderTracker:
             z = np.array([[distance], [predicted + wrap(tangent - predicted)]])
             track.kf.R = R  # as the filter's own: filterpy skips its isscalar check
             track.kf.update(z)
-            # The raw reading, not the filter's estimate: the filter assumes a straight border
-            # and would lag behind a bend by as much as it smooths.
-            track.turn.add(track.slide, tangent + track.heading)
+            if track.turn is not None:
+                # The raw reading, not the filter's estimate: the filter assumes a straight
+                # border and would lag behind a bend by as much as it smooths.
+                track.turn.read(tangent)
             track.kf.x[1, 0] = wrap(track.kf.x[1, 0])
             track.misses = 0
         for index in unmatched:
@@ -558,4 +577,5 @@ class BorderTracker:
         return BorderEstimate(np.array([t.foot() for t in self._tracks]),
                               np.array([t.kf.x[1, 0] for t in self._tracks]),
                               np.array([max(t.kf.x[0, 0], 0.0) for t in self._tracks]),
-                              np.array([t.turn.least() for t in self._tracks]))
+                              np.array([t.turn.least() for t in self._tracks])
+                              if params.turn_rates else None)

@@ -90,7 +90,9 @@ class RobotParams:
             range_noise=self.range_noise, bearing_noise=self.bearing_noise,
             sensing_radius=self.sensing_radius, process_noise_max=step_reach,
             process_noise_min=min(0.0005 * self.spacing, step_reach),
-            adaptive=self.adaptive_filter, filtered=self.filtered))
+            adaptive=self.adaptive_filter, filtered=self.filtered,
+            # Only the default law's bends read them.
+            turn_rates=self.law == "lattice" and self.lattice_settings.bend_turn > 0))
 
     def _law_settings(self, law: str) -> object:
         """The settings of ``law`` from its block of overrides (lengths in d_u where the law's
