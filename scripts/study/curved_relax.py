@@ -90,25 +90,32 @@ def gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6,
 
 
 def relax(xy: np.ndarray, steps: int, kick: float = 0.0,
-          rng: np.random.Generator | None = None, rate: float = 0.006) -> np.ndarray:
-    """``steps`` gradient steps, with a random kick of ``kick`` m fading to 0 if given."""
+          rng: np.random.Generator | None = None, rate: float = 0.006,
+          energy_gradient=None) -> np.ndarray:
+    """``steps`` gradient steps, with a random kick of ``kick`` m fading to 0 if given; on
+    ``energy_gradient`` (a function of the (n, 2) positions) instead of the bowl's own."""
+    step_gradient = gradient if energy_gradient is None else energy_gradient
     xy = xy.copy()
     for step in range(steps):
-        xy -= rate * gradient(xy)
+        xy -= rate * step_gradient(xy)
         if kick:
             xy += rng.normal(0.0, kick * (1.0 - step / steps), xy.shape)
     return xy
 
 
-def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator) -> np.ndarray:
-    """Up to four times: the robot farthest from the wall into the largest hole, relaxed."""
+def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator, energy_gradient=None,
+               wall_clearance=clearance) -> np.ndarray:
+    """Up to four times: the robot farthest from the wall (by ``wall_clearance``, metres) into
+    the largest hole, relaxed (on ``energy_gradient``, as :func:`relax`)."""
     for _ in range(4):
         holes = metrics.find_holes(xy, scenario.spacing, scenario.free_space)  # largest first
         if not holes:
             break
         xy = xy.copy()
-        xy[int(np.argmax(clearance(xy)))] = np.asarray(holes[0].centre) + rng.normal(0.0, 0.1, 2)
-        xy = relax(relax(xy, 6000, 0.01, rng), 4000)
+        xy[int(np.argmax(wall_clearance(xy)))] = (np.asarray(holes[0].centre)
+                                                  + rng.normal(0.0, 0.1, 2))
+        xy = relax(relax(xy, 6000, 0.01, rng, energy_gradient=energy_gradient), 4000,
+                   energy_gradient=energy_gradient)
     return xy
 
 

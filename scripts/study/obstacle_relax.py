@@ -34,6 +34,8 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import curved_relax  # noqa: E402
+from curved_relax import describe  # noqa: E402
 from study_headless import parse_seeds  # noqa: E402
 
 from swarm_world.core import metrics  # noqa: E402
@@ -81,14 +83,9 @@ def gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6,
 
 
 def relax(xy: np.ndarray, steps: int, kick: float = 0.0,
-          rng: np.random.Generator | None = None, rate: float = 0.006) -> np.ndarray:
-    """``steps`` gradient steps, with a random kick of ``kick`` m fading to 0 if given."""
-    xy = xy.copy()
-    for step in range(steps):
-        xy -= rate * gradient(xy)
-        if kick:
-            xy += rng.normal(0.0, kick * (1.0 - step / steps), xy.shape)
-    return xy
+          rng: np.random.Generator | None = None) -> np.ndarray:
+    """``curved_relax.relax`` on this scenario's energy."""
+    return curved_relax.relax(xy, steps, kick, rng, energy_gradient=gradient)
 
 
 def arc_rows(shift: float, rows: int = 9, per_row: int = 41) -> np.ndarray:
@@ -125,25 +122,8 @@ def ring_start(count: int, shift: float) -> np.ndarray:
 
 def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator) -> np.ndarray:
     """Up to four times: the robot farthest from the bowl into the largest hole, relaxed."""
-    for _ in range(4):
-        holes = metrics.find_holes(xy, scenario.spacing, scenario.free_space)  # largest first
-        if not holes:
-            break
-        xy = xy.copy()
-        xy[int(np.argmax(clearances(xy)[0]))] = (np.asarray(holes[0].centre)
-                                                 + rng.normal(0.0, 0.1, 2))
-        xy = relax(relax(xy, 6000, 0.01, rng), 4000)
-    return xy
-
-
-def describe(tag: str, xy: np.ndarray, scenario) -> dict:
-    m = metrics.compute_metrics(xy, scenario.spacing, scenario.sensing.radius,
-                                scenario.free_space, scenario.body.radius)
-    print(f"{tag}: within5={m['within5']:.3f} coordination={m['coordination_mean']:.2f} "
-          f"holes={m['holes']} components={m['components']} min={m['min_distance']:.2f} "
-          f"wall_row={m['wall_row_mean']:.3f} (ok {m['wall_row_share_ok']:.2f}) "
-          f"outside={m['outside_free_space']}", flush=True)
-    return m
+    return curved_relax.fill_holes(xy, scenario, rng, energy_gradient=gradient,
+                                   wall_clearance=lambda points: clearances(points)[0])
 
 
 def main() -> int:
