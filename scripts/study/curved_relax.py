@@ -69,9 +69,8 @@ def arc_rows(counts: list[int]) -> np.ndarray:
     return np.array(points)
 
 
-def gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6,
-             gravity: float = 0.02) -> np.ndarray:
-    """The energy's gradient (n, 2) at ``xy`` (see the module docstring)."""
+def bond_gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6) -> np.ndarray:
+    """Gradient (n, 2) of the Morse bonds between every two robots closer than ``reach``."""
     pairs = cKDTree(xy).query_pairs(reach, output_type="ndarray")
     delta = xy[pairs[:, 1]] - xy[pairs[:, 0]]
     length = np.hypot(*delta.T)
@@ -80,11 +79,21 @@ def gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6,
     grad = np.zeros_like(xy)
     np.add.at(grad, pairs[:, 0], -force)
     np.add.at(grad, pairs[:, 1], force)
-    c = clearance(xy)
-    outward = (xy - CENTRE) / np.hypot(*(xy - CENTRE).T)[:, None]  # toward the wall
-    wall = (np.where(c < metrics.WALL_ROW_DISTANCE, 2.0 * (c - ROW), 0.0)
+    return grad
+
+
+def wall_push(c: np.ndarray) -> np.ndarray:
+    """Gradient (n,) of the wall terms along the clearance ``c`` (metres): the wall-row spring
+    to sqrt(3)/2 d_u and the stiff push below 0.5 d_u."""
+    return (np.where(c < metrics.WALL_ROW_DISTANCE, 2.0 * (c - ROW), 0.0)
             + np.where(c < 0.5, 10.0 * (c - 0.5), 0.0))
-    grad += -outward * wall[:, None]
+
+
+def gradient(xy: np.ndarray, gravity: float = 0.02) -> np.ndarray:
+    """The energy's gradient (n, 2) at ``xy`` (see the module docstring)."""
+    grad = bond_gradient(xy)
+    outward = (xy - CENTRE) / np.hypot(*(xy - CENTRE).T)[:, None]  # toward the wall
+    grad += -outward * wall_push(clearance(xy))[:, None]
     grad += gravity * -outward
     return grad
 
@@ -129,6 +138,33 @@ def describe(tag: str, xy: np.ndarray, scenario) -> dict:
     return m
 
 
+def anneal_and_fill(tag: str, start: np.ndarray, scenario, rng: np.random.Generator,
+                    fills: int, relaxer=None, filler=None) -> dict[str, np.ndarray]:
+    """Jitter ``start`` by 0.05 d_u, anneal and relax it, then ``fills`` hole-filling tries,
+    describing each result; {tag: positions} of all of them. ``relaxer`` and ``filler``
+    replace :func:`relax` and :func:`fill_holes` (another scenario's energy)."""
+    relaxer = relaxer or relax
+    filler = filler or fill_holes
+    xy = relaxer(start + rng.normal(0.0, 0.05, start.shape), 15000, 0.015, rng)
+    results = {tag: relaxer(xy, 8000)}
+    describe(tag, results[tag], scenario)
+    for attempt in range(fills):
+        filled = f"{tag} filled {attempt}"
+        results[filled] = filler(results[tag], scenario, np.random.default_rng(100 + attempt))
+        describe(filled, results[filled], scenario)
+    return results
+
+
+def save_results(folder: Path, scenario, results: dict[str, np.ndarray]) -> None:
+    """Each result as ``<tag>.npy`` (x, y in metres) and a picture, in ``folder``."""
+    from swarm_cli import analysis
+
+    for tag, points in results.items():
+        name = tag.replace(" ", "_")
+        np.save(folder / f"{name}.npy", points)
+        analysis.plot_configuration(folder / f"{name}.png", scenario, points, tag)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--layouts", nargs="+", default=list(LAYOUTS), choices=list(LAYOUTS))
@@ -142,22 +178,10 @@ def main() -> int:
     for layout in args.layouts:
         start = arc_rows(LAYOUTS[layout])
         for seed in parse_seeds(args.seeds):
-            rng = np.random.default_rng(seed)
-            xy = relax(start + rng.normal(0.0, 0.05, start.shape), 15000, 0.015, rng)
-            results = {f"{layout} s{seed}": relax(xy, 8000)}
-            describe(f"{layout} s{seed}", results[f"{layout} s{seed}"], scenario)
-            for attempt in range(args.fill):
-                tag = f"{layout} s{seed} filled {attempt}"
-                results[tag] = fill_holes(results[f"{layout} s{seed}"], scenario,
-                                          np.random.default_rng(100 + attempt))
-                describe(tag, results[tag], scenario)
+            results = anneal_and_fill(f"{layout} s{seed}", start, scenario,
+                                      np.random.default_rng(seed), args.fill)
             if args.save:
-                from swarm_cli import analysis
-
-                for tag, points in results.items():
-                    name = tag.replace(" ", "_")
-                    np.save(args.save / f"{name}.npy", points)
-                    analysis.plot_configuration(args.save / f"{name}.png", scenario, points, tag)
+                save_results(args.save, scenario, results)
     return 0
 
 

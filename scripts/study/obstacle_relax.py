@@ -38,7 +38,6 @@ import curved_relax  # noqa: E402
 from curved_relax import describe  # noqa: E402
 from study_headless import parse_seeds  # noqa: E402
 
-from swarm_world.core import metrics  # noqa: E402
 from swarm_world.core.scenario import load_scenario  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -62,22 +61,12 @@ def clearances(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
             to_disc / disc_r[:, None])
 
 
-def gradient(xy: np.ndarray, stiffness: float = 3.0, reach: float = 1.6,
-             gravity: float = 0.02) -> np.ndarray:
+def gradient(xy: np.ndarray, gravity: float = 0.02) -> np.ndarray:
     """The energy's gradient (n, 2) at ``xy`` (see the module docstring)."""
-    pairs = cKDTree(xy).query_pairs(reach, output_type="ndarray")
-    delta = xy[pairs[:, 1]] - xy[pairs[:, 0]]
-    length = np.hypot(*delta.T)
-    decay = np.exp(-stiffness * (length - 1.0))
-    force = (2.0 * stiffness * decay * (1.0 - decay))[:, None] * delta / length[:, None]
-    grad = np.zeros_like(xy)
-    np.add.at(grad, pairs[:, 0], -force)
-    np.add.at(grad, pairs[:, 1], force)
+    grad = curved_relax.bond_gradient(xy)
     bowl, disc, away_bowl, away_disc = clearances(xy)
-    for c, away in ((bowl, away_bowl), (disc, away_disc)):
-        wall = (np.where(c < metrics.WALL_ROW_DISTANCE, 2.0 * (c - ROW), 0.0)
-                + np.where(c < 0.5, 10.0 * (c - 0.5), 0.0))
-        grad += away * wall[:, None]
+    grad += away_bowl * curved_relax.wall_push(bowl)[:, None]
+    grad += away_disc * curved_relax.wall_push(disc)[:, None]
     grad += gravity * away_bowl
     return grad
 
@@ -154,21 +143,10 @@ def main() -> int:
                 start = ring_start(scenario.robots, shift)
             tag = f"{start_name} s{seed}"
             describe(f"{tag} start", start, scenario)
-            xy = relax(start + rng.normal(0.0, 0.05, start.shape), 15000, 0.015, rng)
-            results = {tag: relax(xy, 8000)}
-            describe(tag, results[tag], scenario)
-            for attempt in range(args.fill):
-                filled = f"{tag} filled {attempt}"
-                results[filled] = fill_holes(results[tag], scenario,
-                                             np.random.default_rng(100 + attempt))
-                describe(filled, results[filled], scenario)
+            results = curved_relax.anneal_and_fill(tag, start, scenario, rng, args.fill,
+                                                   relax, fill_holes)
             if args.save:
-                from swarm_cli import analysis
-
-                for name, points in results.items():
-                    stem = name.replace(" ", "_")
-                    np.save(args.save / f"{stem}.npy", points)
-                    analysis.plot_configuration(args.save / f"{stem}.png", scenario, points, name)
+                curved_relax.save_results(args.save, scenario, results)
     return 0
 
 
