@@ -1,6 +1,11 @@
-"""Start a flat-wall swarm on a perfect (or scaled) lattice and watch drift, bias, stillness.
+"""Start a swarm on a given configuration and watch whether the law keeps it.
 
     .venv/bin/python scripts/study/from_lattice.py --rows 5 --cols 6 --scale 1.0 --steps 600
+    .venv/bin/python scripts/study/from_lattice.py --scenario obstacle --poses relaxed.npy
+
+By default a flat-wall patch of a perfect (or scaled) lattice; ``--poses`` starts the
+``--scenario`` instead on saved positions (x, y in metres, e.g. a ``curved_relax.py`` or
+``obstacle_relax.py --save`` result), with random headings.
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ def lattice_patch(rows: int, cols: int, scale: float, rng: np.random.Generator) 
 
 def main() -> int:
     parser = argparse.ArgumentParser()
+    parser.add_argument("--scenario", default="flat")
+    parser.add_argument("--poses", type=Path, help="start on these positions (.npy)")
     parser.add_argument("--rows", type=int, default=5)
     parser.add_argument("--cols", type=int, default=6)
     parser.add_argument("--scale", type=float, default=1.0)
@@ -38,8 +45,13 @@ def main() -> int:
     parser.add_argument("-r", action="append", default=[])
     args = parser.parse_args()
     overrides = robot_overrides(args.r)
-    poses = lattice_patch(args.rows, args.cols, args.scale, np.random.default_rng(args.seed))
-    scenario = study_scenario("flat", args.seed, len(poses))
+    rng = np.random.default_rng(args.seed)
+    if args.poses:
+        xy = np.load(args.poses)[:, :2]
+        poses = np.column_stack((xy, rng.uniform(-np.pi, np.pi, len(xy))))
+    else:
+        poses = lattice_patch(args.rows, args.cols, args.scale, rng)
+    scenario = study_scenario(args.scenario, args.seed, len(poses))
     state = headless.start(scenario, overrides, poses=poses)
     for _ in range(args.steps):
         state.advance()
