@@ -100,20 +100,20 @@ def gradient(xy: np.ndarray, gravity: float = 0.02) -> np.ndarray:
 
 def relax(xy: np.ndarray, steps: int, kick: float = 0.0,
           rng: np.random.Generator | None = None, rate: float = 0.006,
-          energy_gradient=None) -> np.ndarray:
-    """``steps`` gradient steps, with a random kick of ``kick`` m fading to 0 if given; on
-    ``energy_gradient`` (a function of the (n, 2) positions) instead of the bowl's own."""
-    step_gradient = gradient if energy_gradient is None else energy_gradient
+          energy_gradient=gradient) -> np.ndarray:
+    """``steps`` gradient steps on ``energy_gradient`` (a function of the (n, 2) positions;
+    the bowl's energy unless another is given), with a random kick of ``kick`` m fading to 0
+    if given."""
     xy = xy.copy()
     for step in range(steps):
-        xy -= rate * step_gradient(xy)
+        xy -= rate * energy_gradient(xy)
         if kick:
             xy += rng.normal(0.0, kick * (1.0 - step / steps), xy.shape)
     return xy
 
 
-def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator, energy_gradient=None,
-               wall_clearance=clearance) -> np.ndarray:
+def fill_holes(xy: np.ndarray, scenario, rng: np.random.Generator,
+               energy_gradient=gradient, wall_clearance=clearance) -> np.ndarray:
     """Up to four times: the robot farthest from the wall (by ``wall_clearance``, metres) into
     the largest hole, relaxed (on ``energy_gradient``, as :func:`relax`)."""
     for _ in range(4):
@@ -139,12 +139,10 @@ def describe(tag: str, xy: np.ndarray, scenario) -> dict:
 
 
 def anneal_and_fill(tag: str, start: np.ndarray, scenario, rng: np.random.Generator,
-                    fills: int, relaxer=None, filler=None) -> dict[str, np.ndarray]:
+                    fills: int, relaxer=relax, filler=fill_holes) -> dict[str, np.ndarray]:
     """Jitter ``start`` by 0.05 d_u, anneal and relax it, then ``fills`` hole-filling tries,
     describing each result; {tag: positions} of all of them. ``relaxer`` and ``filler``
-    replace :func:`relax` and :func:`fill_holes` (another scenario's energy)."""
-    relaxer = relaxer or relax
-    filler = filler or fill_holes
+    stand for :func:`relax` and :func:`fill_holes` on another scenario's energy."""
     xy = relaxer(start + rng.normal(0.0, 0.05, start.shape), 15000, 0.015, rng)
     results = {tag: relaxer(xy, 8000)}
     describe(tag, results[tag], scenario)

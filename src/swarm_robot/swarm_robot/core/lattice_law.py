@@ -238,12 +238,12 @@ def border_lines(perception: Perception, params: LatticeParams) -> list[BorderLi
     points = perception.neighbours.positions
     border = perception.border
     lines = []
-    # abs(NaN) > x is False: a border not yet seen to turn is taken as straight.
-    bends = (np.abs(border.turn_rates()) * params.spacing > params.bend_turn
-             if params.bend_turn > 0
-             else np.zeros(len(border), bool))
+    # abs(NaN) > x is False: a border not yet seen to turn is taken as straight. With bends
+    # off (the default) nothing is computed: no border is one.
+    bends = ((np.abs(border.turn_rates()) * params.spacing > params.bend_turn).tolist()
+             if params.bend_turn > 0 else [False] * len(border))
     for foot, tangent, distance, bend in zip(border.feet, border.tangents, border.distances,
-                                             bends.tolist()):
+                                             bends):
         front = True
         if points.shape[0]:
             to_foot = np.hypot(points[:, 0] - foot[0], points[:, 1] - foot[1])
