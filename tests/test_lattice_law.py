@@ -221,6 +221,61 @@ def test_without_wall_points_a_wall_only_bounds_the_sites() -> None:
     assert all(member is not None for pair in without.pairs for member in pair)
 
 
+def _wall_row_view(height: float, shift: float = 0.0) -> Perception:
+    """A first-row robot ``height`` above a straight wall (y = -height), ``shift`` along the
+    row from its place: row neighbours at +-d_u, the row above at sqrt(3)/2 over them."""
+    row = SQRT3 / 2 - height
+    neighbours = [(x - shift, row) for x in (-2.0, -1.0, 1.0, 2.0)]
+    neighbours += [(x - shift, row + SQRT3 / 2) for x in (-1.5, -0.5, 0.5, 1.5)]
+    return perception(neighbours, feet=[(0.0, -height)], tangents=[0.0])
+
+
+def test_springs_hold_a_wall_row_robot_on_its_place() -> None:
+    """By a straight wall the springs' rest is the lattice's: sqrt(3)/2 above the wall, on
+    the row."""
+    view = _wall_row_view(SQRT3 / 2)
+    borders = law_module.border_lines(view, PARAMS)
+    target, bonded = law_module.spring_target(view.neighbours.positions, borders, 1.0)
+    np.testing.assert_allclose(target, [0.0, 0.0], atol=1e-6)
+    # Bonded: the two row neighbours and the two above, not those 2 d_u away.
+    assert sorted(np.hypot(*view.neighbours.positions[bonded].T).round(3).tolist()) == [1.0] * 4
+
+
+@pytest.mark.parametrize("height, shift", [(0.6, 0.0), (1.1, 0.0), (SQRT3 / 2, 0.2)])
+def test_springs_send_a_displaced_wall_row_robot_back(height: float, shift: float) -> None:
+    view = _wall_row_view(height, shift)
+    borders = law_module.border_lines(view, PARAMS)
+    target, _ = law_module.spring_target(view.neighbours.positions, borders, 1.0)
+    # Its place is (-shift, sqrt(3)/2 - height) from where it stands.
+    np.testing.assert_allclose(target, [-shift, SQRT3 / 2 - height], atol=0.02)
+
+
+def test_springs_let_the_wall_row_leave_the_sites_of_a_grain() -> None:
+    """A robot 0.45 above a wall under two neighbours 1.5 d_u apart, 0.95 above the wall
+    (a row of a grain that leaves a curved wall): the lattice law puts it on the wall row's
+    site, sqrt(3)/2 above the wall, crowding a neighbour; the springs keep it
+    in the gap, between the bonds pulling it down toward d_u from both (0.29 above the wall)
+    and the wall's push up toward 0.5 d_u."""
+    neighbours = [(-0.75, 0.5), (0.75, 0.5)]
+    view = perception(neighbours, feet=[(0.0, -0.45)], tangents=[0.0])
+    on_site = law().decide(view).target
+    assert on_site[1] + 0.45 == pytest.approx(SQRT3 / 2, abs=0.05)
+    gaps = np.hypot(*(np.array(neighbours) - on_site).T)
+    assert gaps.min() < 0.8
+    decision = law(border_springs=1.3).decide(view)
+    assert decision.mode == "spring"
+    assert decision.target[0] == pytest.approx(0.0, abs=1e-9)
+    assert 0.29 < decision.target[1] + 0.45 < 0.5
+    assert np.hypot(*(np.array(neighbours) - decision.target).T).min() > 0.85
+
+
+def test_springs_are_off_by_default_and_far_from_a_border() -> None:
+    view = _wall_row_view(SQRT3 / 2, 0.2)
+    assert law().decide(view).mode != "spring"
+    far = perception(sites_around(np.array([0.1, 0.0])), feet=[(0.0, -2.0)], tangents=[0.0])
+    assert law(border_springs=1.3).decide(far).mode != "spring"
+
+
 def test_p_v_is_the_paper_midpoint_projected_on_the_wall() -> None:
     line = law_module.BorderLine(np.array([0.0, -0.9]), 0.0, 0.9, True)
     robot, neighbour = np.zeros(2), np.array([1.0, 0.0])

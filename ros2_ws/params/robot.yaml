@@ -49,6 +49,7 @@
       wall_points: true             # border sites give virtual points p_v (false: they only bound)
       bend_turn: 0.0                # rad per d_u of own motion along a border: one turning faster is a bend (0: none; 0.15 trips obstacles of radius ~d_u only)
       bend_weight: 0.1              # a bend's pull on the fit, against a straight border's
+      border_springs: 0.0           # d_u: nearer a border, springs to the neighbours instead of a site (0: off)
     # The paper's law (core/paper_law.py, PaperParams).
     paper:
       equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i

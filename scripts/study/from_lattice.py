@@ -43,6 +43,7 @@ def main() -> int:
     parser.add_argument("--every", type=int, default=100)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("-r", action="append", default=[])
+    parser.add_argument("--save", type=Path, help="write the final poses here (.npy)")
     args = parser.parse_args()
     overrides = robot_overrides(args.r)
     rng = np.random.default_rng(args.seed)
@@ -59,6 +60,8 @@ def main() -> int:
             moving = np.mean([r.u != 0 or r.omega != 0 for r in state.last_results])
             print(f"step {state.step} {_summary(metrics_of(state))} moving={moving:.2f}",
                   flush=True)
+    if args.save:
+        np.save(args.save, state.poses)
     return 0
 
 

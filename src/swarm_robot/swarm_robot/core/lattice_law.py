@@ -148,6 +148,10 @@ class LatticeParams:
             does not steer the rows (no snap, no alignment, no virtual points, its weight in
             the fit times ``bend_weight``). 0: no border is a bend.
         bend_weight: a bend's weight in the orientation fit, relative to a straight border's.
+        border_springs: an anchored robot nearer than this to a border takes no lattice site:
+            it goes to the local minimum of :func:`spring_target` (bonds to its neighbours and
+            the wall row's spring), so that the wall row may leave the grain's sites where a
+            border curves (``docs/algorithm_default_law.md``, "Springs by the border"). 0: off.
     """
 
     spacing: float = 1.0
@@ -180,6 +184,7 @@ class LatticeParams:
     wall_points: bool = True
     bend_turn: float = 0.0
     bend_weight: float = 0.1
+    border_springs: float = 0.0
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
@@ -566,6 +571,91 @@ def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[
                      sorted(members))
 
 
+# Springs by the border (LatticeParams.border_springs): the energy of
+# scripts/study/curved_relax.py, whose minima meet the curved targets. Morse bonds of this
+# stiffness (1/d_u) to every neighbour within the reach (d_u); the wall row's spring to
+# sqrt(3)/2 d_u for a robot within WALL_ROW of a border (curvature 2 / d_u^2, a bond's 18: the
+# bonds decide, the wall only holds the row off it); and a stiff push from within PUSH of it.
+_SPRING_STIFFNESS = 3.0
+_SPRING_REACH = 1.6
+_SPRING_WALL_ROW = 1.3
+_SPRING_PUSH = 0.5
+
+
+def spring_target(points: np.ndarray, borders: list[BorderLine], spacing: float,
+                  iterations: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """Where the robot's springs are at rest, body frame, metres, and which neighbours bond.
+
+    The energy of a robot at p (neighbours and borders held where they are): the Morse bond
+    (1 - exp(-a (|p - q| / d_u - 1)))^2 to every neighbour q within ``_SPRING_REACH`` d_u,
+    (h - sqrt(3)/2 d_u)^2 / d_u^2 for every border line in view that p stands less than
+    ``_SPRING_WALL_ROW`` d_u above (h its height over the line), and 10 (h - 0.5 d_u)^2 / d_u^2
+    below ``_SPRING_PUSH``. Minimised from the robot's own position by damped Newton steps
+    (the bonds' curvature clipped at 0, steps at most 0.2 d_u).
+
+    Args:
+        points: (m, 2) neighbour positions, body frame, metres.
+        borders: the borders in view.
+        spacing: d_u, metres.
+
+    Returns:
+        The minimum (2,), metres, and the rows of ``points`` within the bonds' reach.
+    """
+    du = spacing
+    a = _SPRING_STIFFNESS
+    row = 0.5 * math.sqrt(3.0) * du
+    reach = _SPRING_REACH * du
+    if points.shape[0]:
+        bonded = np.flatnonzero(np.hypot(points[:, 0], points[:, 1]) < reach)
+    else:
+        bonded = np.zeros(0, dtype=int)
+    others = points[bonded].tolist()
+    walls = [(*inward_normal(line.tangent).tolist(), line.distance) for line in borders]
+    x = y = 0.0
+    for _ in range(iterations):
+        gx = gy = hxx = hxy = hyy = 0.0
+        for qx, qy in others:
+            rx, ry = x - qx, y - qy
+            length = math.hypot(rx, ry)
+            if length < 1e-9 or length > reach:
+                continue
+            ux, uy = rx / length, ry / length
+            e = math.exp(-a * (length / du - 1.0))
+            slope = 2.0 * a * e * (1.0 - e) / du
+            curvature = max(2.0 * a * a * e * (2.0 * e - 1.0) / du ** 2, 0.0)
+            gx += slope * ux
+            gy += slope * uy
+            bend = slope / length
+            hxx += curvature * ux * ux + bend * (1.0 - ux * ux)
+            hyy += curvature * uy * uy + bend * (1.0 - uy * uy)
+            hxy += (curvature - bend) * ux * uy
+        for nx, ny, distance in walls:
+            height = distance + x * nx + y * ny
+            for below, rest, stiffness in ((_SPRING_WALL_ROW * du, row, 2.0),
+                                           (_SPRING_PUSH * du, _SPRING_PUSH * du, 20.0)):
+                if height < below:
+                    k = stiffness / du ** 2
+                    gx += k * (height - rest) * nx
+                    gy += k * (height - rest) * ny
+                    hxx += k * nx * nx
+                    hyy += k * ny * ny
+                    hxy += k * nx * ny
+        damp = 2.0 / du ** 2
+        hxx += damp
+        hyy += damp
+        det = hxx * hyy - hxy * hxy
+        sx = -(hyy * gx - hxy * gy) / det
+        sy = -(hxx * gy - hxy * gx) / det
+        step = math.hypot(sx, sy)
+        if step > 0.2 * du:
+            sx, sy = sx * 0.2 * du / step, sy * 0.2 * du / step
+        x += sx
+        y += sy
+        if step < 1e-4 * du:
+            break
+    return np.array([x, y]), bonded
+
+
 class LatticeLaw:
     """The default law.
 
@@ -620,6 +710,10 @@ class LatticeLaw:
             self.anchored_by = self._anchor(points, still, borders)
             if not self.anchored:
                 return self._flow(points, still, borders)
+        if params.border_springs > 0 and borders:
+            nearest = min(borders, key=lambda b: b.distance)
+            if nearest.distance < params.border_springs * params.spacing:
+                return self._spring(points, borders, perception.neighbours.sigmas)
         fit = fit_lattice(points, borders, params)
         if fit is None:
             self._resting = False
@@ -719,6 +813,20 @@ class LatticeLaw:
         score = np.sum(cdist(candidates, still) < 1.15 * du, axis=1)
         best = np.lexsort((reach, -score))[0]
         return candidates[best], still[firsts[best]], still[seconds[best]]
+
+    def _spring(self, points: np.ndarray, borders: list[BorderLine],
+                sigmas: np.ndarray) -> Decision:
+        """By a border (``border_springs``): the local minimum of :func:`spring_target`,
+        with :meth:`_settle`'s hysteresis; s1 and s2 are the two nearest bonded neighbours."""
+        du = self.params.spacing
+        target, bonded = spring_target(points, borders, du)
+        order = bonded[np.argsort(np.hypot(points[bonded, 0], points[bonded, 1]))]
+        pairs = ([(points[order[0]], points[order[1]])] * max(1, order.size // 2)
+                 if order.size >= 2 else [])
+        decision = self._settle(Triangles(target, pairs, sorted(order.tolist())), sigmas)
+        mode = "spring" if decision.mode == "triangles" else decision.mode
+        return Decision(decision.target, decision.s1, decision.s2, mode,
+                        details=decision.details)
 
     def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
         """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.
