@@ -487,6 +487,8 @@ def test_params_are_validated() -> None:
         law_module.LatticeParams(stop_floor=0.01, rest_floor=0.005)
     with pytest.raises(ValueError, match="bend_turn"):
         law_module.LatticeParams(bend_turn=-0.1)
+    with pytest.raises(ValueError, match="border_springs"):
+        law_module.LatticeParams(border_springs=-1.0)
     with pytest.raises(ValueError, match="bend_weight"):
         law_module.LatticeParams(bend_weight=math.nan)
 

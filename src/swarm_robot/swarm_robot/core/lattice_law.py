@@ -204,7 +204,7 @@ class LatticeParams:
             raise ValueError("need 0 < stop_floor <= rest_floor")
         if not 0 < self.stop_sigmas <= self.rest_sigmas:
             raise ValueError("need 0 < stop_sigmas <= rest_sigmas")
-        for name in ("bend_turn", "bend_weight"):
+        for name in ("bend_turn", "bend_weight", "border_springs"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -821,6 +821,9 @@ class LatticeLaw:
         du = self.params.spacing
         target, bonded = spring_target(points, borders, du)
         order = bonded[np.argsort(np.hypot(points[bonded, 0], points[bonded, 1]))]
+        # _settle reads the uncertainty of the target as the bonded robots' over the square
+        # root of half the number of triangles: one entry per two bonds says that, and the
+        # first one is the (s1, s2) reported.
         pairs = ([(points[order[0]], points[order[1]])] * max(1, order.size // 2)
                  if order.size >= 2 else [])
         decision = self._settle(Triangles(target, pairs, sorted(order.tolist())), sigmas)
