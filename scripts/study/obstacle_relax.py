@@ -35,7 +35,6 @@ from scipy.spatial import cKDTree
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import curved_relax  # noqa: E402
-from curved_relax import describe  # noqa: E402
 from study_headless import parse_seeds  # noqa: E402
 
 from swarm_world.core.scenario import load_scenario  # noqa: E402
@@ -142,7 +141,7 @@ def main() -> int:
             else:
                 start = ring_start(scenario.robots, shift)
             tag = f"{start_name} s{seed}"
-            describe(f"{tag} start", start, scenario)
+            curved_relax.describe(f"{tag} start", start, scenario)
             results = curved_relax.anneal_and_fill(tag, start, scenario, rng, args.fill,
                                                    relax, fill_holes)
             if args.save:

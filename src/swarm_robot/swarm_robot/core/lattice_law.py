@@ -148,10 +148,11 @@ class LatticeParams:
             does not steer the rows (no snap, no alignment, no virtual points, its weight in
             the fit times ``bend_weight``). 0: no border is a bend.
         bend_weight: a bend's weight in the orientation fit, relative to a straight border's.
-        border_springs: an anchored robot nearer than this to a border takes no lattice site:
-            it goes to the local minimum of :func:`spring_target` (bonds to its neighbours and
-            the wall row's spring), so that the wall row may leave the grain's sites where a
-            border curves (``docs/algorithm_default_law.md``, "Springs by the border"). 0: off.
+        border_springs: an anchored robot (any robot, with ``growth`` off) nearer than this to a
+            border takes no lattice site: it goes to the local minimum of
+            :func:`spring_target` (bonds to its neighbours and the wall row's spring), so that
+            the wall row may leave the grain's sites where a border curves
+            (``docs/algorithm_default_law.md``, "Springs by the border"). 0: off.
     """
 
     spacing: float = 1.0
@@ -572,7 +573,8 @@ def triangle_target(site: int, sites: Survey, points: np.ndarray, borders: list[
 
 
 # Springs by the border (LatticeParams.border_springs): the energy of
-# scripts/study/curved_relax.py, whose minima meet the curved targets. Morse bonds of this
+# scripts/study/curved_relax.py, whose minima meet the curved targets, with its push from the
+# wall twice as stiff. Morse bonds of this
 # stiffness (1/d_u) to every neighbour within the reach (d_u); the wall row's spring to
 # sqrt(3)/2 d_u for a robot within WALL_ROW of a border (curvature 2 / d_u^2, a bond's 18: the
 # bonds decide, the wall only holds the row off it); and a stiff push from within PUSH of it.
@@ -599,16 +601,15 @@ def spring_target(points: np.ndarray, borders: list[BorderLine], spacing: float,
         spacing: d_u, metres.
 
     Returns:
-        The minimum (2,), metres, and the rows of ``points`` within the bonds' reach.
+        The minimum (2,), metres, and the rows of ``points`` within the bonds' reach, nearest
+        first.
     """
     du = spacing
     a = _SPRING_STIFFNESS
     row = 0.5 * math.sqrt(3.0) * du
     reach = _SPRING_REACH * du
-    if points.shape[0]:
-        bonded = np.flatnonzero(np.hypot(points[:, 0], points[:, 1]) < reach)
-    else:
-        bonded = np.zeros(0, dtype=int)
+    distances = np.hypot(points[:, 0], points[:, 1])
+    bonded = np.flatnonzero(distances < reach)
     others = points[bonded].tolist()
     walls = [(*inward_normal(line.tangent).tolist(), line.distance) for line in borders]
     x = y = 0.0
@@ -653,7 +654,7 @@ def spring_target(points: np.ndarray, borders: list[BorderLine], spacing: float,
         y += sy
         if step < 1e-4 * du:
             break
-    return np.array([x, y]), bonded
+    return np.array([x, y]), bonded[np.argsort(distances[bonded], kind="stable")]
 
 
 class LatticeLaw:
@@ -727,7 +728,8 @@ class LatticeLaw:
         if mode != "triangles":
             self._resting = False
             return Decision(triangles.target, s1, s2, mode, hold=True)
-        return self._settle(triangles, perception.neighbours.sigmas)
+        return self._settle(triangles.target, s1, s2, triangles.members, len(triangles.pairs),
+                            perception.neighbours.sigmas)
 
     @property
     def anchored(self) -> bool:
@@ -818,44 +820,40 @@ class LatticeLaw:
                 sigmas: np.ndarray) -> Decision:
         """By a border (``border_springs``): the local minimum of :func:`spring_target`,
         with :meth:`_settle`'s hysteresis; s1 and s2 are the two nearest bonded neighbours."""
-        du = self.params.spacing
-        target, bonded = spring_target(points, borders, du)
-        order = bonded[np.argsort(np.hypot(points[bonded, 0], points[bonded, 1]))]
-        # _settle reads the uncertainty of the target as the bonded robots' over the square
-        # root of half the number of triangles: one entry per two bonds says that, and the
-        # first one is the (s1, s2) reported.
-        pairs = ([(points[order[0]], points[order[1]])] * max(1, order.size // 2)
-                 if order.size >= 2 else [])
-        decision = self._settle(Triangles(target, pairs, sorted(order.tolist())), sigmas)
-        mode = "spring" if decision.mode == "triangles" else decision.mode
-        return Decision(decision.target, decision.s1, decision.s2, mode,
-                        details=decision.details)
+        target, bonded = spring_target(points, borders, self.params.spacing)
+        s1, s2 = (points[bonded[0]], points[bonded[1]]) if bonded.size >= 2 else (None, None)
+        # Each bond pins the minimum along one direction only: it is about as well known as a
+        # mean apex of half as many triangles as bonds.
+        return self._settle(target, s1, s2, sorted(bonded.tolist()), bonded.size // 2, sigmas,
+                            mode="spring")
 
-    def _settle(self, triangles: Triangles, sigmas: np.ndarray) -> Decision:
-        """Hysteresis around the target, with thresholds tied to the estimate's uncertainty.
+    def _settle(self, target: np.ndarray, s1: np.ndarray | None, s2: np.ndarray | None,
+                members: list[int], triangles: int, sigmas: np.ndarray,
+                mode: str = "triangles") -> Decision:
+        """Hysteresis around ``target`` (body frame, metres), with thresholds tied to the
+        estimate's uncertainty; ``mode`` names the rule while the robot moves.
 
-        The uncertainty of the mean apex is about that of one of its robots divided by the
-        square root of half the number of triangles (each robot is in two); border points count
-        as no better known than the robots. The thresholds are capped so that noise never
-        excuses a misplacement the lattice would show.
+        The uncertainty of the mean apex is about that of one of its robots (``members``, rows
+        of ``sigmas``) divided by the square root of half the number of ``triangles`` (each
+        robot is in two); border points count as no better known than the robots. The
+        thresholds are capped so that noise never excuses a misplacement the lattice would show.
         """
         params = self.params
         du = params.spacing
-        used = sigmas[triangles.members] if triangles.members else sigmas
+        used = sigmas[members] if members else sigmas
         sigma = float(np.sqrt(np.mean(used ** 2))) if used.size else 0.0
-        sigma /= math.sqrt(max(1.0, 0.5 * len(triangles.pairs)))
+        sigma /= math.sqrt(max(1.0, 0.5 * triangles))
         start = min(max(params.rest_floor * du, params.rest_sigmas * sigma), params.rest_cap * du)
         stop = min(max(params.stop_floor * du, params.stop_sigmas * sigma), params.stop_cap * du)
-        distance = math.hypot(*triangles.target)
+        distance = math.hypot(*target)
         if self._resting and distance > start:
             self._resting = False
         elif not self._resting and distance < stop:
             self._resting = True
-        s1, s2 = triangles.first_pair
         details = {"sigma": sigma, "start": start}
         if self._resting:
             return Decision(None, s1, s2, "rest", details=details)
-        return Decision(triangles.target, s1, s2, "triangles", details=details)
+        return Decision(target, s1, s2, mode, details=details)
 
     def _choose(self, sites: Survey, borders: list[BorderLine]) -> tuple[int, str]:
         """The grid row of the site to go to, and the rule that chose it."""
