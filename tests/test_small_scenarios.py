@@ -11,6 +11,9 @@ the whole run, and for the default law no holes, no crowding at the end and the 
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 from functools import cache
 
 import pytest
@@ -21,10 +24,14 @@ from swarm_world.core.scenario import load_scenario
 
 ROBOTS = 16
 STEPS = 1600
+# Every run the tests below read, the slowest first (obstacle, lattice law: ~55 s): two
+# workers then finish them in about half the ~210 s they take one after another.
+RUNS = [("obstacle", "lattice"), ("curved", "lattice"), ("obstacle", "paper"),
+        ("flat", "lattice"), ("curved", "paper"), ("flat", "paper")]
 
 
-@cache
-def _final(scenario: str, law: str) -> dict:
+def _run(scenario: str, law: str) -> dict:
+    """The metrics of one small run at its end, contacts over the whole run included."""
     loaded = load_scenario(resolve_scenario(scenario)).with_overrides(robots=ROBOTS, seed=1)
     run = headless.start(loaded, {"law": law})
     for _ in range(STEPS):
@@ -32,6 +39,21 @@ def _final(scenario: str, law: str) -> dict:
     metrics = run.metrics()
     metrics["contacts"] = run.contacts
     return metrics
+
+
+@cache
+def _finals() -> dict[tuple[str, str], dict]:
+    """Every run of :data:`RUNS`, each in its own process (ROS-free, deterministic: the same
+    numbers as in this process), as many at once as there are cores. Spawned, not forked:
+    this process may hold rclpy's threads from other tests."""
+    workers = min(len(RUNS), os.cpu_count() or 1)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {run: pool.submit(_run, *run) for run in RUNS}
+        return {run: future.result() for run, future in futures.items()}
+
+
+def _final(scenario: str, law: str) -> dict:
+    return _finals()[(scenario, law)]
 
 
 @pytest.mark.parametrize("law", ["lattice", "paper"])
