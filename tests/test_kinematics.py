@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from shapely.geometry.polygon import orient
 
 from swarm_world.core.geometry import FreeSpace
 from swarm_world.core.kinematics import clamp_commands, integrate, step_bodies
+from swarm_world.core.pairs import PairList
 from swarm_world.core.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "ros2_ws" / "scenarios"
@@ -36,17 +38,22 @@ def test_commands_are_clamped() -> None:
     np.testing.assert_allclose(clamped, [[0.5, -2.0], [-0.5, 0.5]])
 
 
-def test_no_robot_ever_crosses_a_wall_or_an_obstacle() -> None:
-    rng = np.random.default_rng(4)
-    poses = np.column_stack((rng.uniform(-4.5, 4.5, 40), rng.uniform(0.5, 4.5, 40),
-                             rng.uniform(-np.pi, np.pi, 40)))
+def _scattered(rng: np.random.Generator, count: int, apart: float) -> np.ndarray:
+    """Up to ``count`` random poses in ROOM, discs inside it, each more than ``apart`` metres
+    from those before it."""
+    poses = np.column_stack((rng.uniform(-4.5, 4.5, count), rng.uniform(0.5, 4.5, count),
+                             rng.uniform(-np.pi, np.pi, count)))
     poses = poses[ROOM.discs_fit(poses[:, :2], 0.1)]
-    # Keep them apart so that only walls can refuse moves.
     keep = [0]
     for i in range(1, len(poses)):
-        if np.min(np.hypot(*(poses[keep, :2] - poses[i, :2]).T)) > 0.5:
+        if np.min(np.hypot(*(poses[keep, :2] - poses[i, :2]).T)) > apart:
             keep.append(i)
-    poses = poses[keep]
+    return poses[keep]
+
+
+def test_no_robot_ever_crosses_a_wall_or_an_obstacle() -> None:
+    rng = np.random.default_rng(4)
+    poses = _scattered(rng, 40, 0.5)  # apart, so that only walls can refuse moves
     for _ in range(300):
         commands = np.column_stack((np.full(len(poses), 0.5), rng.uniform(-0.3, 0.3, len(poses))))
         outcome = step_bodies(poses, commands, 0.1, ROOM, 0.1)
@@ -126,3 +133,30 @@ def test_the_grid_of_inside_cells_changes_no_answer(name: str) -> None:
         distance = space.distance_to_border(points)
         np.testing.assert_array_equal(space.discs_fit(points, within),
                                       space.contains(points) & (distance >= within))
+
+
+def test_the_pair_list_screen_gives_the_outcome_of_the_tree() -> None:
+    # Crowded discs driven at full speed: contacts on most steps (the exact check runs),
+    # none on others (the screen settles them), and static discs among them. Each step's
+    # outcome with the sensing pair list as candidates equals the one without, and the
+    # screen alone, without a tree, settles some of the steps.
+    rng = np.random.default_rng(11)
+    robots = _scattered(rng, 60, 0.25)
+    robots, static = robots[:-3], robots[-3:, :2]
+    pair_list = PairList()
+    settled = 0
+    for step in range(200):
+        commands = np.column_stack((np.full(len(robots), 0.5 if step % 3 else 0.05),
+                                    rng.uniform(-2.0, 2.0, len(robots))))
+        for statics in (static, np.zeros((0, 2))):
+            bodies = np.vstack((robots[:, :2], statics))
+            pair_list.pairs(len(robots), bodies, 2.5)  # as sensing does, before the step
+            screened = step_bodies(robots, commands, 0.1, ROOM, 0.1, statics,
+                                   partial(pair_list.near, len(robots)))
+            exact = step_bodies(robots, commands, 0.1, ROOM, 0.1, statics)
+            np.testing.assert_array_equal(screened.poses, exact.poses)
+            np.testing.assert_array_equal(screened.wall_blocked, exact.wall_blocked)
+            np.testing.assert_array_equal(screened.contact_pairs, exact.contact_pairs)
+            settled += screened.tree is None
+        robots = exact.poses
+    assert 0 < settled < 400

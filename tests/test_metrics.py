@@ -537,3 +537,7 @@ def test_min_pairwise_distance_below_is_the_running_minimum_bit_for_bit(below: f
         assert m.min_pairwise_distance_below(points, below) == expected
         if len(points):
             assert m.min_pairwise_distance_below(points, below, cKDTree(points)) == expected
+            # Candidates holding every pair closer than below (and many more): no tree.
+            pairs = cKDTree(points).query_pairs(6.0, output_type="ndarray").reshape(-1, 2)
+            assert m.min_pairwise_distance_below(points, below,
+                                                 candidates=(pairs[:, 0], pairs[:, 1])) == expected

@@ -9,13 +9,11 @@ from shapely.geometry import box
 from shapely.geometry.polygon import orient
 
 from swarm_world.core.geometry import FreeSpace
+from swarm_world.core.pairs import PairList, closer_than, pairs_within
 from swarm_world.core.sensing import (
     NoiseModel,
-    PairList,
     _shuffle_within,
     border_readings,
-    closer_than,
-    pairs_within,
     sense_border,
     sense_robots,
     split_rows,
@@ -192,6 +190,34 @@ def test_the_pair_list_gives_what_pairs_within_gives_while_bodies_move_appear_an
         expected = pairs_within(moved, moved, 2.5)
         np.testing.assert_array_equal(mine[0], expected[0])
         np.testing.assert_array_equal(mine[1], expected[1])
+
+
+def test_the_pair_list_names_every_near_pair_while_it_holds_and_none_after() -> None:
+    rng = np.random.default_rng(21)
+    robots = rng.uniform(0, 10, (200, 2))
+    static = rng.uniform(0, 10, (4, 2))
+    pair_list = PairList()
+    assert pair_list.near(200, np.vstack((robots, static)), 0.3) is None  # nothing built yet
+    for step in range(30):
+        robots = robots + rng.normal(0.0, 0.01, robots.shape)
+        bodies = np.vstack((robots, static))
+        everyone = np.hypot(*(bodies[:, None, :] - bodies[None, :, :]).T) <= 0.3
+        everyone[200:, 200:] = False  # two static bodies are never a pair
+        expected = set(zip(*np.nonzero(np.triu(everyone, 1))))
+        # Sensing first (the world's order), or near first: its gaps are kept for sensing.
+        for turn in ((1, 0) if step % 2 else (0, 1)):
+            if turn:
+                first, second = pair_list.near(200, bodies, 0.3)
+                assert set(zip(first.tolist(), second.tolist())) == expected
+            else:
+                mine, theirs = pair_list.pairs(200, bodies, 2.5), pairs_within(robots, bodies, 2.5)
+                np.testing.assert_array_equal(mine[0], theirs[0])
+                np.testing.assert_array_equal(mine[1], theirs[1])
+    assert pair_list.near(199, bodies[1:], 0.3) is None  # another count of bodies
+    assert pair_list.near(200, bodies, 2.5) is None  # not below the radius kept
+    jumped = bodies.copy()
+    jumped[7] += 0.3  # further than half the skin (0.25 m)
+    assert pair_list.near(200, jumped, 0.3) is None
 
 
 def _plain_sense_robots(poses, radius, noise, rng, static_xy):

@@ -9,6 +9,7 @@ does whenever nothing blocks it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,6 +17,10 @@ from scipy.spatial import cKDTree
 
 from swarm_msgs_py.motion import arc_displacement
 from swarm_world.core.geometry import FreeSpace
+
+# Given bodies (m, 2) and a distance, metres: unordered pairs of rows (first, second) among
+# which is every pair at most that distance apart, or None when that is not known.
+Candidates = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray] | None]
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -54,8 +59,9 @@ class StepOutcome:
         poses: (n, 3) poses after the step.
         wall_blocked: (n,) robots whose move would have left free space; they only turned.
         contact_pairs: (k, 2) index pairs whose discs would have touched; both only turned.
-        tree: a k-d tree over the final positions followed by the static discs (``None``
-            without robots), for whoever needs more neighbour queries of the same step.
+        tree: a k-d tree over the final positions followed by the static discs, for whoever
+            needs more neighbour queries of the same step; ``None`` without robots, or when
+            the candidate pairs settled that no discs touch (no tree was built).
     """
 
     poses: np.ndarray
@@ -65,7 +71,8 @@ class StepOutcome:
 
 
 def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: FreeSpace,
-                radius: float, static_xy: np.ndarray | None = None) -> StepOutcome:
+                radius: float, static_xy: np.ndarray | None = None,
+                candidates: Candidates | None = None) -> StepOutcome:
     """Move discs of ``radius`` metres, never across a wall and never into one another.
 
     A robot whose new disc would leave free space, or touch another disc (moving or static),
@@ -80,6 +87,9 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
         free_space: walls and obstacles.
         radius: disc radius, metres.
         static_xy: (m, 2) positions of static discs (dead robots kept as obstacles), metres.
+        candidates: pairs known to hold every close pair (the world's sensing pair list): when
+            none of them comes near touching, the step needs no k-d tree. The outcome is the
+            same either way.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     proposed = integrate(poses, commands, dt)
@@ -91,6 +101,14 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
     count = poses.shape[0]
     tree = None
+    if count and candidates is not None:
+        # Discs almost never touch (the law keeps robots 0.4 d_u apart): a screen of the kept
+        # pairs settles it without building a tree, ~6 ms at 10 000 robots. Anything near
+        # touching goes to the exact check below.
+        everything = np.vstack((proposed[:, :2], static_xy))
+        held = candidates(everything, 2.0 * radius)
+        if held is not None and held[0].size == 0:
+            return StepOutcome(proposed, wall_blocked, np.zeros((0, 2), dtype=int))
     while count:
         everything = np.vstack((proposed[:, :2], static_xy))
         # Unbalanced: half the build time, the same pairs (their order does not matter here).

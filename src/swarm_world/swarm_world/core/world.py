@@ -158,16 +158,21 @@ class World:
         """Integrate one step of the current commands; walls and contacts refuse moves."""
         body = self.scenario.body
         commands = clamp_commands(self._commands, body.max_speed, body.max_turn_rate)
+        count = self._poses.shape[0]
+        held = partial(self._pairs.near, count)  # sensing's candidates, where they still hold
         outcome = step_bodies(self._poses, commands, self.scenario.dt, self.free_space,
-                              body.radius, self.static_xy())
+                              body.radius, self.static_xy(), held)
         self._poses = outcome.poses
         self._tree = outcome.tree
         self.contacts += len(outcome.contact_pairs)
         self.wall_blocks += int(outcome.wall_blocked.sum())
         everyone = np.vstack((outcome.poses[:, :2], self.static_xy()))
-        # The tree of the contact check is over exactly these points.
+        # Sensing's candidates never pair two static bodies, which the smallest distance
+        # counts too: only without static bodies can they stand in for a tree.
+        close = held(everyone, self.min_distance) if not self._static else None
+        # The tree of the contact check, if it built one, is over exactly these points.
         self.min_distance = metrics.min_pairwise_distance_below(everyone, self.min_distance,
-                                                                outcome.tree)
+                                                                outcome.tree, close)
         self.step += 1
 
     def remove(self, name: str, keep_body: bool = False) -> np.ndarray:
