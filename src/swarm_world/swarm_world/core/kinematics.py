@@ -87,9 +87,9 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
         free_space: walls and obstacles.
         radius: disc radius, metres.
         static_xy: (m, 2) positions of static discs (dead robots kept as obstacles), metres.
-        candidates: pairs known to hold every close pair (the world's sensing pair list): when
-            none of them comes near touching, the step needs no k-d tree. The outcome is the
-            same either way.
+        candidates: pairs known to hold every close pair (the world's sensing pair list): a
+            pass in which none of them comes near touching needs no k-d tree. The outcome is
+            the same either way.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     proposed = integrate(poses, commands, dt)
@@ -101,16 +101,14 @@ def step_bodies(poses: np.ndarray, commands: np.ndarray, dt: float, free_space: 
     static_xy = np.zeros((0, 2)) if static_xy is None else np.asarray(static_xy).reshape(-1, 2)
     count = poses.shape[0]
     tree = None
-    if count and candidates is not None:
-        # Discs almost never touch (the law keeps robots 0.4 d_u apart): a screen of the kept
-        # pairs settles it without building a tree, ~6 ms at 10 000 robots. Anything near
-        # touching goes to the exact check below.
-        everything = np.vstack((proposed[:, :2], static_xy))
-        held = candidates(everything, 2.0 * radius)
-        if held is not None and held[0].size == 0:
-            return StepOutcome(proposed, wall_blocked, np.zeros((0, 2), dtype=int))
     while count:
         everything = np.vstack((proposed[:, :2], static_xy))
+        # Discs almost never touch (the law keeps robots 0.4 d_u apart): when none of the
+        # candidates is near touching, no tree is needed to know it (~6 ms at 10 000 robots).
+        near = None if candidates is None else candidates(everything, 2.0 * radius)
+        if near is not None and near[0].size == 0:
+            tree = None  # a tree of an earlier pass is of other positions
+            break
         # Unbalanced: half the build time, the same pairs (their order does not matter here).
         tree = cKDTree(everything, balanced_tree=False, compact_nodes=False)
         pairs = tree.query_pairs(2.0 * radius, output_type="ndarray")

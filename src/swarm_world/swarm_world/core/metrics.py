@@ -64,8 +64,6 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
-from swarm_world.core.pairs import near_pairs
-
 COORDINATION_RADIUS = 1.15  # in units of d_u; between the 1st (1) and 2nd (sqrt 3) lattice shell
 HOLE_EMPTY_RADIUS = 0.8  # in units of d_u; a lattice triangle's empty radius is 1/sqrt(3) ~ 0.577
 HOLE_REACH = 3.0  # in units of d_u; how far an enclosure check looks from a candidate
@@ -326,8 +324,8 @@ def min_pairwise_distance_below(xy: np.ndarray, below: float,
         xy: (n, 2) robot positions, metres, world frame.
         below: the minimum so far, metres (``inf``: none yet).
         tree: a ``cKDTree`` over exactly ``xy``, to reuse one already built.
-        candidates: unordered pairs of rows of ``xy`` among which is every pair closer than
-            ``below`` (the world's sensing pair list): then no tree is needed at all.
+        candidates: pairs of rows of ``xy`` among which is every pair closer than ``below``
+            (those the world's pair list names near): then no tree is needed at all.
     """
     below = float(below)
     pts = _as_xy(xy)
@@ -337,13 +335,11 @@ def min_pairwise_distance_below(xy: np.ndarray, below: float,
         return below
     if candidates is not None:
         first, second = candidates
-        near = near_pairs(pts, first, second, below)
-        if near.size == 0:
-            return below
-        gap = pts[second[near]] - pts[first[near]]
+        gap = pts[second] - pts[first]
         # The k-d tree's own arithmetic (a sum of squares, then its root): the distance
         # min_pairwise_distance reports, bit for bit (np.hypot differs in the last bit).
-        return min(below, float(np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]).min()))
+        closest = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]).min(initial=np.inf)
+        return min(below, float(closest))
     tree = cKDTree(pts) if tree is None else tree
     # A hair further than asked (the tree's own distance test may round the other way), then
     # the distances themselves from the nearest-neighbour query that min_pairwise_distance

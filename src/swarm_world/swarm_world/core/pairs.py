@@ -156,8 +156,7 @@ class PairList:
         """(gap_x, gap_y, squared length) of every candidate at these positions, metres:
         kept from the last call when the positions are the same (the world's contact check
         and the next sense see the same positions whenever nothing touched)."""
-        if (self._gaps_x.size == body_x.size and np.array_equal(self._gaps_x, body_x)
-                and np.array_equal(self._gaps_y, body_y)):
+        if np.array_equal(self._gaps_x, body_x) and np.array_equal(self._gaps_y, body_y):
             return self._gap
         first, second = self._first, self._second
         gap = self._gap
@@ -232,31 +231,6 @@ class PairList:
         self._limit = half * half if half > 0.0 else -1.0
         self._key = (count, total, radius)
         self.rebuilds += 1
-
-
-def near_pairs(xy: np.ndarray, first: np.ndarray, second: np.ndarray,
-               distance: float) -> np.ndarray:
-    """Indices i of the pairs (first[i], second[i]) of rows of ``xy`` (m, 2) that may be
-    ``distance`` metres apart or closer, ascending: every such pair, and those up to a
-    millionth further (a screen that sends the doubtful ones to an exact test and never
-    misses one)."""
-    limit = (float(distance) * (1.0 + 1e-6)) ** 2
-    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
-    found = []
-    for begin in range(0, first.size, CHUNK):  # small temporaries, as in sense_robots
-        one, other = first[begin:begin + CHUNK], second[begin:begin + CHUNK]
-        gap_x = x.take(other)
-        gap_x -= x.take(one)
-        gap_y = y.take(other)
-        gap_y -= y.take(one)
-        gap_x *= gap_x
-        gap_y *= gap_y
-        gap_x += gap_y
-        # Written so that a NaN gap (no comparison holds) counts as near.
-        near = np.flatnonzero(~(gap_x > limit))
-        if near.size:
-            found.append(near + begin)
-    return np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
 
 
 def closer_than(gap_x: np.ndarray, gap_y: np.ndarray, radius: float,
