@@ -46,6 +46,16 @@ def test_pose_array_round_trips_through_rclpy(frame: str, count: int) -> None:
     np.testing.assert_allclose(np.cos(decoded.yaw - yaw), 1.0)
 
 
+def test_transported_yaw_is_the_yaw_a_receiver_decodes_to_the_bit() -> None:
+    yaw = np.random.default_rng(3).uniform(-math.pi, math.pi, 2000)
+    decoded = convert.decode_pose_array(
+        convert.encode_pose_array(0, "f", np.zeros((yaw.size, 2)), yaw)).yaw
+    np.testing.assert_array_equal(convert.transported_yaw(yaw), decoded)
+    # Not the identity: the reason the headless runner needs it.
+    assert np.any(decoded != yaw)
+    np.testing.assert_allclose(decoded, yaw, rtol=0, atol=1e-15)
+
+
 def test_anonymous_points_have_identity_orientation() -> None:
     message = deserialize_message(convert.encode_pose_array(0, "f", np.array([[1.0, 2.0]])),
                                   PoseArray)

@@ -2,7 +2,8 @@
 
 This runs exactly the code the nodes run (``World`` for sensing and kinematics, one
 ``RobotCore`` per robot) in lockstep, so what it shows is what the ROS swarm does for the same
-seed, minus the transport.
+seed, minus the transport, to the bit (``tests/integration/test_packed.py`` compares them): the
+one thing a message changes, a border tangent's trip through a quaternion, is made here too.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm_msgs_py.convert import transported_yaw
 from swarm_robot.core.robot import RobotCore, RobotParams, StepResult
 from swarm_world.core.scenario import Scenario
 from swarm_world.core.world import World
@@ -72,8 +74,9 @@ class HeadlessRun:
         stamp_ns = self.world.stamp_ns
         self.last_results = []
         for name, reading in self.world.sense().items():
+            # The tangents as the border message delivers them (a quaternion each).
             result = self.cores[name].step(stamp_ns, reading.detections, reading.border_feet,
-                                           reading.border_tangents)
+                                           transported_yaw(reading.border_tangents))
             self.last_results.append(result)
             self.world.set_command(name, result.u, result.omega)
         self.world.advance()

@@ -1,8 +1,10 @@
-"""Packed mode: K robot nodes in one process make the same trajectories as K processes.
+"""Packed mode: K robot nodes in one process make the same trajectories as K processes, and
+as the headless runner.
 
 In lockstep a robot's answer depends only on its own readings (the world's seeded draws) and its
 own state (its own seed), so where the robots run must not matter: the ground truth of a packed
-run and of a run of separate processes must be the same, bit for bit."""
+run, of a run of separate processes and of the ROS-free headless runner (what the studies and
+the tuning use) must be the same, bit for bit."""
 
 from __future__ import annotations
 
@@ -11,17 +13,23 @@ import json
 import numpy as np
 import pytest
 
-from swarm_cli import bagread
+from swarm_cli import bagread, headless
+from swarm_cli.run import resolve_scenario
+from swarm_msgs_py.convert import transported_yaw
+from swarm_world.core.scenario import load_scenario
 
 pytestmark = pytest.mark.integration
 
 ROBOTS = 6
 
 
+SEED = 5
+
+
 def _run(swarm_cli, run_dir, domain_id, *extra: str) -> list[bagread.Frame]:
     # A generous deadline: a step that misses it would stop a robot for a step and make the
     # runs differ for a reason that has nothing to do with packing.
-    result = swarm_cli("run", "--robots", str(ROBOTS), "--seed", "5", "--max-time", "10",
+    result = swarm_cli("run", "--robots", str(ROBOTS), "--seed", str(SEED), "--max-time", "10",
                        "--no-stop", "--step-deadline", "30", "--run-dir", str(run_dir),
                        "--domain-id", str(domain_id), *extra)
     assert result.returncode == 0, result.stdout[-3000:]
@@ -31,8 +39,8 @@ def _run(swarm_cli, run_dir, domain_id, *extra: str) -> list[bagread.Frame]:
     return list(bagread.frames(run_dir / "bag"))
 
 
-def test_packed_and_separate_processes_make_the_same_trajectories(tmp_path, domain_id,
-                                                                  swarm_cli) -> None:
+def test_packed_separate_and_headless_runs_make_the_same_trajectories(tmp_path, domain_id,
+                                                                        swarm_cli) -> None:
     separate = _run(swarm_cli, tmp_path / "separate", domain_id)
     packed = _run(swarm_cli, tmp_path / "packed", domain_id, "--robots-per-process", "3")
     logs = sorted(p.name for p in (tmp_path / "packed" / "logs").glob("robot*.log"))
@@ -45,3 +53,12 @@ def test_packed_and_separate_processes_make_the_same_trajectories(tmp_path, doma
         np.testing.assert_array_equal(one.yaw, other.yaw)
     moved = np.hypot(*(separate[-1].xy - separate[0].xy).T).max()
     assert moved > 0.05  # they did move: equal because deterministic, not because still
+    # The headless runner: the same cores and world in one process, no messages.
+    scenario = load_scenario(resolve_scenario("flat")).with_overrides(robots=ROBOTS, seed=SEED)
+    alone = headless.start(scenario)
+    for frame in separate[1:]:
+        alone.advance()
+        assert alone.world.stamp_ns == frame.stamp_ns
+        assert alone.world.names == frame.names
+        np.testing.assert_array_equal(alone.poses[:, :2], frame.xy)
+        np.testing.assert_array_equal(transported_yaw(alone.poses[:, 2]), frame.yaw)

@@ -52,9 +52,7 @@ class PoseArrayData:
     @property
     def yaw(self) -> np.ndarray:
         """(n,) planar headings, radians, from the quaternions."""
-        q = self.quaternions
-        return np.arctan2(2.0 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]),
-                          1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+        return quaternion_to_yaw(self.quaternions)
 
 
 def stamp_to_ns(sec: int, nanosec: int) -> int:
@@ -81,6 +79,24 @@ def yaw_to_quaternion(yaw: np.ndarray) -> np.ndarray:
     quaternions[:, 2] = np.sin(half)
     quaternions[:, 3] = np.cos(half)
     return quaternions
+
+
+def quaternion_to_yaw(quaternions: np.ndarray) -> np.ndarray:
+    """(n, 4) quaternions (x, y, z, w) to (n,) yaw about z, radians."""
+    q = quaternions
+    return np.arctan2(2.0 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]),
+                      1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+
+
+def transported_yaw(yaw: np.ndarray) -> np.ndarray:
+    """(n,) yaw, radians, as a receiver decodes it from the quaternion it travels as.
+
+    The round trip through sin and cos of the half angle and back through arctan2 is exact to
+    an ulp or two, not always to the bit; the robots' law turns one ulp into another run within
+    a few hundred steps, so whatever stands in for a message (the headless runner) passes its
+    angles through this.
+    """
+    return quaternion_to_yaw(yaw_to_quaternion(yaw))
 
 
 def _align(offset: int, size: int) -> int:
