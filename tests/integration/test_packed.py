@@ -41,7 +41,13 @@ def _run(swarm_cli, run_dir, domain_id, *extra: str) -> list[bagread.Frame]:
 
 def test_packed_separate_and_headless_runs_make_the_same_trajectories(tmp_path, domain_id,
                                                                         swarm_cli) -> None:
-    separate = _run(swarm_cli, tmp_path / "separate", domain_id)
+    # Watchdogs that stop each robot a millisecond after its answer, before the world has
+    # taken it: in lockstep they must change nothing (the world follows the answer, the newest
+    # command written before the report, not the stop written after it).
+    hasty = tmp_path / "hasty.yaml"
+    hasty.write_text("/**:\n  ros__parameters:\n    watchdog_timeout: 0.001\n")
+    separate = _run(swarm_cli, tmp_path / "separate", domain_id, "--params-file", str(hasty))
+    assert "stopping" in (tmp_path / "separate" / "logs" / "robot_0.log").read_text()
     packed = _run(swarm_cli, tmp_path / "packed", domain_id, "--robots-per-process", "3")
     logs = sorted(p.name for p in (tmp_path / "packed" / "logs").glob("robot*.log"))
     assert logs == ["robots_0-2.log", "robots_3-5.log"]  # two processes of three robots

@@ -1,6 +1,7 @@
 """A polled subscription (``swarm_msgs_py.polling``, what the world's cmd_vel readers are): the
-executor never runs it, however many messages arrive, and a take gets the newest one (history
-of one, ``qos.COMMAND_QOS``) with the time this process received it, then nothing."""
+executor never runs it, however many messages arrive; it keeps the newest four
+(``qos.COMMAND_QOS``), and takes get them oldest first, each with when it was written and
+received, then nothing."""
 
 from __future__ import annotations
 
@@ -39,23 +40,26 @@ for i in range(200):
 end = time.monotonic() + 0.5
 while time.monotonic() < end:
     executor.spin_once(timeout_sec=0.05)
-first = polling.take(subscription)
-second = polling.take(subscription)
+taken = [polling.take(subscription) for _ in range(5)]
+kept = [t for t in taken if t is not None]
 print(json.dumps({"matched": subscription.get_publisher_count(),
-                  "first": None if first is None else convert.decode_twist(first[0], "t"),
-                  "received_ns": None if first is None else first[1],
-                  "before": before, "after": time.time_ns(), "second": second}))
+                  "commands": [convert.decode_twist(t.message, "t")[0] for t in kept],
+                  "written_ns": [t.source_ns for t in kept],
+                  "received_ns": [t.received_ns for t in kept],
+                  "before": before, "after": time.time_ns(), "last": taken[-1]}))
 node.destroy_node()
 rclpy.try_shutdown()
 """
 
 
-def test_a_polled_subscription_keeps_the_newest_and_never_runs(tmp_path, domain_id) -> None:
+def test_a_polled_subscription_keeps_the_newest_four_and_never_runs(tmp_path, domain_id) -> None:
     # One participant alone (a SERVER needs no other to match its own endpoints).
     config = dds.write_profiles(tmp_path, domain_id)
     env = {**dds.environment(config, "server"), "ROS_LOG_DIR": str(tmp_path / "ros")}
     report = run_child_report(_CHILD, env, timeout=90)
     assert report["matched"] == 1, report
-    assert report["first"] == [199.0, 0.0], report  # the newest; the 199 before it are gone
-    assert report["before"] <= report["received_ns"] <= report["after"], report
-    assert report["second"] is None, report
+    assert report["commands"] == [196.0, 197.0, 198.0, 199.0], report  # the newest four
+    written, received = report["written_ns"], report["received_ns"]
+    assert written == sorted(written) and received == sorted(received), report
+    assert all(report["before"] <= w <= r <= report["after"] for w, r in zip(written, received))
+    assert report["last"] is None, report

@@ -2,17 +2,19 @@
 
 Every message on a subscription in an executor's wait set wakes the executor, and each wake-up
 is Python (rclpy's wait-set walk, the take, the callback): about 0.3 ms on this machine. A topic
-the world needs only once per step (a robot's ``cmd_vel``: the newest command, when the robot's
+the world needs only once per step (a robot's ``cmd_vel``: one command, when the robot's
 stamped report answers the step) can then be flooded into costing the world its step rate. A
 subscription in :class:`PolledGroup` is left out of the wait set (rclpy's executors gather only
 entities whose callback group ``can_execute``; ``CallbackGroup`` is documented as the class to
 extend), so its messages cost only DDS's own reception, in C++, into the subscription's history;
-with a KEEP_LAST depth 1 history (``qos.COMMAND_QOS``) that history holds the newest message
-only, whatever the rate. :func:`take` takes it, as rclpy's executor and ``wait_for_message`` do
-(``Subscription.handle.take_message``).
+with a short KEEP_LAST history (``qos.COMMAND_QOS``) that history holds the newest few messages
+only, whatever the rate. :func:`take` takes them, oldest first, as rclpy's executor and
+``wait_for_message`` do (``Subscription.handle.take_message``).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.subscription import Subscription
@@ -39,14 +41,22 @@ def never_called(_message) -> None:
     raise RuntimeError("a polled subscription's callback ran: it was put in a wait set")
 
 
-def take(subscription: Subscription) -> tuple[object, int] | None:
-    """The oldest message in ``subscription``'s history (with depth 1: the newest received),
-    removed from it, and when this process's DDS received it (ns of the system clock,
-    ``time.time_ns()``); None if the history is empty. Serialized bytes for a raw subscription.
-    """
+class Taken(NamedTuple):
+    """A message taken from a polled subscription, and its two times (ns of the system clock,
+    ``time.time_ns()``): when its writer wrote it (the publisher's clock) and when this
+    process's DDS received it."""
+
+    message: object
+    received_ns: int
+    source_ns: int
+
+
+def take(subscription: Subscription) -> Taken | None:
+    """The oldest message in ``subscription``'s history, removed from it, with its times; None
+    if the history is empty. Serialized bytes for a raw subscription."""
     with subscription.handle:
         taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
     if taken is None:
         return None
     message, info = taken
-    return message, int(info["received_timestamp"])
+    return Taken(message, int(info["received_timestamp"]), int(info["source_timestamp"]))

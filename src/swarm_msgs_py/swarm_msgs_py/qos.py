@@ -16,14 +16,16 @@ LOCKSTEP_QOS = QoSProfile(
 )
 
 # The world's reader of a robot's cmd_vel (the robots publish with LOCKSTEP_QOS: history depth is
-# not part of QoS matching). The world takes a robot's command once per step, the newest one,
-# when the robot's stamped report answers the step, and never on every message
-# (``swarm_msgs_py.polling``): a history of one keeps just that newest one, so a publisher
-# flooding the topic costs DDS's reception and nothing else, and memory stays one sample.
+# not part of QoS matching). The world takes a robot's command once per step, when the robot's
+# stamped report answers the step, and never on every message (``swarm_msgs_py.polling``): a
+# short history keeps the newest few, so a publisher flooding the topic costs DDS's reception
+# and nothing else, and memory stays four samples. Four, not one: the answer is the newest
+# command its robot wrote before the report, and a watchdog stop the robot writes after the
+# report (a world slow to finish the step) must not push it out before the world takes it.
 # Reliable, as LOCKSTEP_QOS: a lost command costs a whole deadline.
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=4,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -192,6 +192,9 @@ class _RobotLink:
     def __init__(self, node: WorldNode, name: str) -> None:
         self.name = name
         self.frame = names.base_link_frame(name)
+        # When the robot wrote the report that answered the open step (ns, the robot's clock):
+        # its answer is the newest command it wrote no later.
+        self.report_written_ns = 0
         self.topics = {t: names.robot_topic(name, t) for t in names.ROBOT_TOPICS}
         self.detections = node.create_publisher(PoseArray, self.topics[names.DETECTIONS],
                                                 qos.LOCKSTEP_QOS,
@@ -199,20 +202,21 @@ class _RobotLink:
         self.border = node.create_publisher(PoseArray, self.topics[names.BORDER],
                                             qos.LOCKSTEP_QOS,
                                             event_callbacks=qos.quiet_publisher_events())
-        # Commands are taken, not delivered: the newest one, once per step (when the robot's
-        # report answers it, or at the step for a robot the step does not wait for), from a
-        # history of one that the executor never waits on, so that a flood of them costs DDS's
-        # reception and never wakes the executor (swarm_msgs_py.polling).
+        # Commands are taken, not delivered: once per step (when the robot's report answers
+        # it, or at the step for a robot the step does not wait for), from a short history
+        # that the executor never waits on, so that a flood of them costs DDS's reception and
+        # never wakes the executor (swarm_msgs_py.polling).
         self.cmd_vel = node.create_subscription(
             Twist, self.topics[names.CMD_VEL], polling.never_called, qos.COMMAND_QOS, raw=True,
             event_callbacks=qos.quiet_subscription_events(), callback_group=node.polled)
         self.neighbours = node.create_subscription(
-            PoseArray, self.topics[names.NEIGHBOURS], lambda data: node.on_report(self, data),
+            PoseArray, self.topics[names.NEIGHBOURS],
+            lambda data, info: node.on_report(self, data, int(info["source_timestamp"])),
             qos.LOCKSTEP_QOS, raw=True, event_callbacks=qos.quiet_subscription_events())
 
-    def take_command(self) -> tuple[bytes, int] | None:
-        """The newest command received and not yet taken, with when it was received (ns of
-        ``time.time_ns()``); None if there is none."""
+    def take_command(self) -> polling.Taken | None:
+        """The oldest command received and not yet taken, with when it was written and
+        received; None if there is none."""
         return polling.take(self.cmd_vel)
 
     def matched(self) -> bool:
@@ -555,19 +559,28 @@ class WorldNode(Node):
             data = convert.encode_twist(u, omega)
         return u, omega, data
 
-    def _take_newest(self, link: _RobotLink, since_ns: int) -> tuple[float, float, bytes] | None:
+    def _take_newest(self, link: _RobotLink, since_ns: int, written_by_ns: int | None = None
+                     ) -> tuple[float, float, bytes] | None:
         """The newest command the world received from ``link``'s robot at or after
         ``since_ns`` (``time.time_ns()``) and has not taken yet, made safe; None if there is
-        none. What it takes is gone: one command is taken per robot and step at most."""
-        # The history holds one command; the loop only passes over a stale or undecodable one
-        # (and a few that a flood slipped in meanwhile), and is bounded against a flood of them.
+        none. With ``written_by_ns`` (the robot's clock), the newest of those written no later,
+        if there is one: the answer its report follows, not a watchdog stop written after it.
+        Every command there is taken and gone: one is followed per robot and step at most."""
+        received: list[bytes] = []
+        written_before: list[bytes] = []
+        # The history holds a few commands (a flood slips in more meanwhile): the loop is
+        # bounded against a flood of them.
         for _ in range(8):
             taken = link.take_command()
             if taken is None:
-                return None
-            data, received_ns = taken
-            if received_ns < since_ns:
+                break
+            if taken.received_ns < since_ns:
                 continue  # received before the open step's readings went out
+            received.append(taken.message)
+            if written_by_ns is not None and taken.source_ns <= written_by_ns:
+                written_before.append(taken.message)
+        # Only a flood (a rogue writer on the topic) leaves none written before the report.
+        for data in reversed(written_before or received):
             command = self._screen(link, data)
             if command is not None:
                 return command
@@ -584,16 +597,19 @@ class WorldNode(Node):
         """Take the command of a robot whose report answered the open step; True if it did.
 
         A Twist carries no stamp: in lockstep a command counts once the stamped report that
-        follows it answers the open step, and it must have been received after the step's
-        readings went out, so that a stray one (a robot's watchdog stop after a stall) cannot
-        stand in for the step's answer. A report can overtake its command (they come from two
-        writers); the robot then owes its command, which :meth:`take_owed` takes as soon as it
-        is there; until then the step waits for it, up to the deadline, as for any answer.
+        follows it answers the open step. It must have been received after the step's
+        readings went out, and written no later than the report (the robot writes its command,
+        then its report), so that neither a stray one from before (a robot's watchdog stop
+        after a stall) nor one from after (its watchdog stop while the world is slow to finish
+        the step) can stand in for the step's answer. A report can overtake its command (they
+        come from two writers); the robot then owes its command, which :meth:`take_owed` takes
+        as soon as it is there; until then the step waits for it, up to the deadline, as for
+        any answer.
         """
         self._owed.discard(link.name)
         if not self.barrier.reported(link.name) or self.barrier.answered(link.name):
             return False
-        command = self._take_newest(link, self._step_opened_ns)
+        command = self._take_newest(link, self._step_opened_ns, link.report_written_ns)
         if command is None:
             self._owed.add(link.name)
             return False
@@ -626,7 +642,8 @@ class WorldNode(Node):
             self.get_logger().warning(text + (f" [{held} more like it held back]" if held
                                               else ""))
 
-    def on_report(self, link: _RobotLink, data: bytes) -> None:
+    def on_report(self, link: _RobotLink, data: bytes, written_ns: int) -> None:
+        """A robot's report (``written_ns``: when the robot wrote it, its clock)."""
         try:
             report = convert.decode_pose_array(data, link.topics[names.NEIGHBOURS])
         except MessageError as error:
@@ -640,6 +657,7 @@ class WorldNode(Node):
             self.record(link.topics[names.NEIGHBOURS], data, report.stamp_ns)
         if answers:
             self.answered.add(link.name)
+            link.report_written_ns = written_ns
             if self.settings.lockstep:
                 self._take_answer(link)
             if self.cut_off.get(link.name) is not None:
