@@ -46,7 +46,7 @@ print(json.dumps({"matched": subscription.get_publisher_count(),
                   "commands": [convert.decode_twist(t.message, "t")[0] for t in kept],
                   "written_ns": [t.source_ns for t in kept],
                   "received_ns": [t.received_ns for t in kept],
-                  "before": before, "after": time.time_ns(), "last": taken[-1]}))
+                  "before": before, "after": time.time_ns(), "then_empty": taken[-1] is None}))
 node.destroy_node()
 rclpy.try_shutdown()
 """
@@ -62,4 +62,4 @@ def test_a_polled_subscription_keeps_the_newest_four_and_never_runs(tmp_path, do
     written, received = report["written_ns"], report["received_ns"]
     assert written == sorted(written) and received == sorted(received), report
     assert all(report["before"] <= w <= r <= report["after"] for w, r in zip(written, received))
-    assert report["last"] is None, report
+    assert report["then_empty"], report

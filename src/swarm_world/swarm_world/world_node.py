@@ -566,21 +566,19 @@ class WorldNode(Node):
         none. With ``written_by_ns`` (the robot's clock), the newest of those written no later,
         if there is one: the answer its report follows, not a watchdog stop written after it.
         Every command there is taken and gone: one is followed per robot and step at most."""
-        received: list[bytes] = []
-        written_before: list[bytes] = []
+        kept: list[tuple[int, bytes]] = []  # (when written, the command) received since then
         # The history holds a few commands (a flood slips in more meanwhile): the loop is
         # bounded against a flood of them.
         for _ in range(8):
             taken = link.take_command()
             if taken is None:
                 break
-            if taken.received_ns < since_ns:
-                continue  # received before the open step's readings went out
-            received.append(taken.message)
-            if written_by_ns is not None and taken.source_ns <= written_by_ns:
-                written_before.append(taken.message)
-        # Only a flood (a rogue writer on the topic) leaves none written before the report.
-        for data in reversed(written_before or received):
+            if taken.received_ns >= since_ns:  # not from before the open step's readings
+                kept.append((taken.source_ns, taken.message))
+        if written_by_ns is not None:
+            # Only a flood (a rogue writer on the topic) leaves none written before the report.
+            kept = [c for c in kept if c[0] <= written_by_ns] or kept
+        for _, data in reversed(kept):
             command = self._screen(link, data)
             if command is not None:
                 return command
