@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,6 +87,41 @@ class HeadlessRun:
         values["min_distance_run"] = self.world.min_distance / self.scenario.spacing
         values["time"] = self.time
         return values
+
+
+@dataclass(frozen=True)
+class Following:
+    """How far a headless run kept to a recorded one (:func:`follow`)."""
+
+    steps: int  # steps compared and found equal
+    difference: str | None  # what differed at the next step, None if nothing did
+
+
+def follow(state: HeadlessRun, frames: Iterable) -> Following:
+    """Advance ``state`` alongside a recorded lockstep run's ground truth, frame by frame.
+
+    ``frames`` are the run's frames (``bagread.Frame``: stamp, names, xy in metres, yaw in
+    radians, world frame) from its first, the start, on. Every frame must equal the headless
+    pose to the bit, yaw as a receiver decodes it; the first that does not ends the comparison.
+    """
+    frames = iter(frames)
+    start = next(frames, None)
+    if start is None or not np.array_equal(start.xy, state.poses[:, :2]):
+        return Following(0, "the start differs: another scenario, robot count or seed?")
+    steps = 0
+    for frame in frames:
+        state.advance()
+        if state.world.stamp_ns != frame.stamp_ns or state.world.names != frame.names:
+            return Following(steps, f"step {steps + 1}: the recorded frame has another stamp "
+                                    f"or roster")
+        off = np.abs(state.poses[:, :2] - frame.xy).max(axis=1)
+        turned = np.abs(transported_yaw(state.poses[:, 2]) - frame.yaw)
+        if off.any() or turned.any():
+            moved = int(((off > 0) | (turned > 0)).sum())
+            return Following(steps, f"step {steps + 1}: {moved} of {off.size} robots off, by "
+                                    f"up to {off.max():.3g} m and {turned.max():.3g} rad")
+        steps += 1
+    return Following(steps, None)
 
 
 def start(scenario: Scenario, robot_overrides: dict | None = None,

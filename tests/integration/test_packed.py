@@ -15,7 +15,6 @@ import pytest
 
 from swarm_cli import bagread, headless
 from swarm_cli.run import resolve_scenario
-from swarm_msgs_py.convert import transported_yaw
 from swarm_world.core.scenario import load_scenario
 
 pytestmark = pytest.mark.integration
@@ -61,10 +60,6 @@ def test_packed_separate_and_headless_runs_make_the_same_trajectories(tmp_path, 
     assert moved > 0.05  # they did move: equal because deterministic, not because still
     # The headless runner: the same cores and world in one process, no messages.
     scenario = load_scenario(resolve_scenario("flat")).with_overrides(robots=ROBOTS, seed=SEED)
-    alone = headless.start(scenario)
-    for frame in separate[1:]:
-        alone.advance()
-        assert alone.world.stamp_ns == frame.stamp_ns
-        assert alone.world.names == frame.names
-        np.testing.assert_array_equal(alone.poses[:, :2], frame.xy)
-        np.testing.assert_array_equal(transported_yaw(alone.poses[:, 2]), frame.yaw)
+    following = headless.follow(headless.start(scenario), separate)
+    assert following.difference is None
+    assert following.steps == 100
