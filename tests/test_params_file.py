@@ -107,3 +107,20 @@ def test_a_bad_params_file_is_named_with_its_problem(tmp_path: Path, content, me
 def test_a_missing_params_file(tmp_path: Path) -> None:
     with pytest.raises(ParamsFileError, match="No such file"):
         read_overrides(tmp_path / "nowhere.yaml", DEFAULTS)
+
+
+def test_the_shipped_large_swarm_file_reads_and_changes_only_what_it_names() -> None:
+    path = REPO / "ros2_ws/params/large_swarm.yaml"
+    overrides = read_overrides(path, DEFAULTS)
+    assert set(overrides) == {"lattice"}
+    lattice = overrides["lattice"]
+    assert set(lattice) == {"still_motion", "nucleation_steps"}
+    # Stricter than the defaults, or the file would be pointless.
+    assert lattice["still_motion"] < DEFAULTS["lattice"]["still_motion"]
+    assert lattice["nucleation_steps"] > DEFAULTS["lattice"]["nucleation_steps"]
+    options = RunOptions(scenario="flat", robots=4, params_file=path)
+    _, scenario = load_run_scenario(options)
+    values = robot_parameters(scenario, options)
+    params = RobotParams(**{k: v for k, v in values.items() if k not in NODE_ONLY_PARAMETERS})
+    assert params.lattice_settings.still_motion == lattice["still_motion"]
+    assert params.lattice_settings.nucleation_steps == lattice["nucleation_steps"]

@@ -57,6 +57,8 @@ def main() -> int:
     parser.add_argument("--bag", type=Path, help="a recorded run's bag folder")
     parser.add_argument("--times", type=float, nargs="*", default=[], help="sim s, with --bag")
     parser.add_argument("--out", default="/tmp/frames.png")
+    parser.add_argument("--panel-width", type=float, default=5.0,
+                        help="inches per panel (a swarm of 1 000 needs ~12 to be read)")
     args = parser.parse_args()
     scenario = study_scenario(args.scenario, args.seed, args.robots)
     frames = []
@@ -84,7 +86,9 @@ def main() -> int:
                                f"step {state.step} w5={m['within5']:.2f} holes={m['holes']}",
                                [r.mode for r in state.last_results]))
     rows = (len(frames) + args.cols - 1) // args.cols
-    fig, axes = plt.subplots(rows, args.cols, figsize=(5 * args.cols, 3.6 * rows), squeeze=False)
+    width = args.panel_width
+    fig, axes = plt.subplots(rows, args.cols, figsize=(width * args.cols, 0.72 * width * rows),
+                             squeeze=False)
     for ax in axes.flat[len(frames):]:
         ax.axis("off")
     for ax, (xy, title, modes) in zip(axes.flat, frames):
