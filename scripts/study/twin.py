@@ -6,10 +6,10 @@ e.g. a packed swarm of 1 000, so that a long study made headless stands for that
 
     scripts/swarm run --robots 1000 --robots-per-process 50 --seed 1 --max-time 10 --no-stop \\
         --step-deadline 60 --params-file ros2_ws/params/large_swarm.yaml --run-dir /tmp/p1000
-    .venv/bin/python scripts/study/twin.py /tmp/p1000 --robots 1000 --seed 1 \\
-        -r lattice.still_motion=0.002 -r lattice.nucleation_steps=3000
+    .venv/bin/python scripts/study/twin.py /tmp/p1000
 
-Give the run's scenario, robot count and seed, and as ``-r`` the settings its params file set.
+Everything the twin needs comes from the run folder: the scenario, robot count, seed and range
+noise from ``summary.json``, the robot parameters the nodes ran with from ``params/robot.yaml``.
 It prints the first step at which the two differ, or that they never did; exit code 1 if they
 differ. A run with late answers (a robot held still for a step) is expected to differ.
 """
@@ -17,27 +17,31 @@ differ. A run with late answers (a robot held still for a step) is expected to d
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+import yaml
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import robot_overrides, study_scenario  # noqa: E402
-
 from swarm_cli import bagread, headless  # noqa: E402
+from swarm_cli.run import RunOptions, load_run_scenario  # noqa: E402
+from swarm_robot.core.robot import NODE_ONLY_PARAMETERS  # noqa: E402
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("run_dir", type=Path, help="a run folder (holding bag/)")
-    parser.add_argument("--scenario", default="flat", help="name or path, as the run had it")
-    parser.add_argument("--robots", type=int, default=0, help="0: the scenario's count")
-    parser.add_argument("--seed", type=int, required=True)
-    parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
-                        help="RobotParams override, as study_headless.py takes it")
+    parser.add_argument("run_dir", type=Path, help="a run folder (summary.json, params/, bag/)")
     args = parser.parse_args()
-    scenario = study_scenario(args.scenario, args.seed, args.robots)
-    following = headless.follow(headless.start(scenario, robot_overrides(args.r)),
+    summary = json.loads((args.run_dir / "summary.json").read_text())
+    _, scenario = load_run_scenario(RunOptions(
+        scenario=summary["scenario_file"], robots=summary["robots"], seed=summary["seed"],
+        noise=summary["range_noise"]))
+    ran_with = yaml.safe_load((args.run_dir / "params" / "robot.yaml").read_text())
+    robot = {name: value for name, value in ran_with["/**"]["ros__parameters"].items()
+             if name not in NODE_ONLY_PARAMETERS}  # the seed is replaced per robot
+    following = headless.follow(headless.start(scenario, robot),
                                 bagread.frames(args.run_dir / "bag"))
     if following.difference is not None:
         print(f"equal for {following.steps} steps, then {following.difference}")

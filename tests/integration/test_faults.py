@@ -12,12 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
 from swarm_cli import bagread
-from swarm_world.core import metrics
+from swarm_cli.faults import robots_near_neighbours
 from swarm_world.core.scenario import load_scenario
 
 from .conftest import REPO, SWARM
@@ -69,11 +68,8 @@ def test_three_new_robots_join_the_swarm(fault_run) -> None:
     # pair at a corner can sit at 0.95 d_u, in and out of +- 5% from step to step (a CI run
     # ended with the pair at 0.948 d_u, 1/3 of the new robots within +- 5%, after 10 s at 1.0).
     last = bagread.last_frame(run_dir / "bag")
-    nearest = metrics.nearest_distances(last.xy)
     spacing = load_scenario(Path(summary["scenario_file"])).spacing
-    for robot in new:
-        two = nearest[last.names.index(robot)] / spacing
-        assert np.all(np.abs(two - 1.0) <= 0.10), (robot, two)
+    assert robots_near_neighbours(last.xy, last.names, new, spacing, tolerance=0.10) == 1.0
     assert faults["new_robots_within5"] > 0
 
 
