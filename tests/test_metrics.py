@@ -541,3 +541,31 @@ def test_min_pairwise_distance_below_is_the_running_minimum_bit_for_bit(below: f
             pairs = cKDTree(points).query_pairs(6.0, output_type="ndarray").reshape(-1, 2)
             assert m.min_pairwise_distance_below(points, below,
                                                  candidates=(pairs[:, 0], pairs[:, 1])) == expected
+
+
+def test_still_share_counts_the_robots_that_moved_less_than_the_limit() -> None:
+    before = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    after = before + np.array([[0.0, 0.0], [0.009, 0.0], [0.0, 0.011], [0.0, 0.01]])
+    # Moved 0, 0.009, 0.011 and 0.010 m: below a 0.01 m limit only the first two (0.010 is not).
+    assert m.still_share(before, after, 0.01) == 0.5
+    assert m.still_share(before, after, 0.02) == 1.0
+    assert m.still_share(before, before, 0.0) == 0.0  # "less than" nothing: none
+    assert m.still_share(np.zeros((0, 2)), np.zeros((0, 2)), 0.01) == 1.0
+
+
+def test_still_share_is_one_exactly_when_the_largest_move_is_below_the_limit() -> None:
+    # The world's stillness test with still_share 1.0 must be the one it had before:
+    # the largest displacement below 1% of d_u.
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        before = rng.uniform(0.0, 10.0, size=(30, 2))
+        after = before + rng.normal(0.0, 0.004, size=(30, 2))
+        largest = float(np.max(np.hypot(*(after - before).T)))
+        assert (m.still_share(before, after, 0.01) == 1.0) == (largest < 0.01)
+    after[4] = np.nan
+    assert m.still_share(before, after, 0.01) < 1.0
+
+
+def test_still_share_refuses_snapshots_of_different_swarms() -> None:
+    with pytest.raises(ValueError, match="different swarms"):
+        m.still_share(np.zeros((3, 2)), np.zeros((4, 2)), 0.01)

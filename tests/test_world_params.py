@@ -55,3 +55,14 @@ def test_minus_one_keeps_the_scenarios_noise_and_other_negatives_are_refused() -
     assert sensed.bearing_noise == 0.0
     with pytest.raises(ValueError, match="range_noise must be >= 0"):
         _settings(scenario_file=path, range_noise=-0.5)
+
+
+@pytest.mark.parametrize("share", [0.0, 1.5])
+def test_a_still_share_outside_zero_to_one_is_refused_in_one_line(share: float) -> None:
+    with pytest.raises(ValueError, match=r"^still_share must be in \(0, 1\], got "):
+        _settings(scenario_file="flat.yaml", still_share=share)
+
+
+def test_a_still_distance_of_zero_is_refused_in_one_line() -> None:
+    with pytest.raises(ValueError, match=r"^still_distance must be > 0, got 0.0$"):
+        _settings(scenario_file="flat.yaml", still_distance=0.0)

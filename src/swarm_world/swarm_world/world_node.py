@@ -43,6 +43,7 @@ from swarm_msgs_py import convert, messages, names, polling, qos
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
+from swarm_world.core import metrics
 from swarm_world.core.lockstep import StepBarrier, StepTiming
 from swarm_world.core.quiet import HostQuiet, cpu_counters
 from swarm_world.core.scenario import Scenario, ScenarioError, lattice_capacity, load_scenario
@@ -74,6 +75,8 @@ class WorldSettings:
     stop_when_converged: bool
     converged_share: float
     settle_time: float
+    still_distance: float
+    still_share: float
     keep_failed_bodies: bool
     quiet_start_cores: float
     quiet_start_timeout: float
@@ -85,8 +88,11 @@ class WorldSettings:
             raise ValueError("step_deadline and failure_timeout must be > 0 s")
         if self.realtime_factor <= 0:
             raise ValueError(f"realtime_factor must be > 0, got {self.realtime_factor}")
-        if not 0 < self.converged_share <= 1:
-            raise ValueError(f"converged_share must be in (0, 1], got {self.converged_share}")
+        for name in ("converged_share", "still_share"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)}")
+        if not self.still_distance > 0:
+            raise ValueError(f"still_distance must be > 0, got {self.still_distance}")
         if self.markers_every < 1 or self.metrics_every < 1:
             raise ValueError("markers_every and metrics_every must be >= 1 step")
         if self.quiet_start_cores < 0 or self.quiet_start_timeout < 0:
@@ -147,6 +153,10 @@ _PARAMETERS = (
      (0.01, 1.0)),
     ("settle_time", 10.0, "converged must hold, and robots be still, this long, sim s",
      (0.0, 1e5)),
+    ("still_distance", 0.01, "a robot that moved less than this (in d_u) since the last "
+     "metrics update is still", (1e-6, 10.0)),
+    ("still_share", 1.0, "the swarm is still when this share of its robots is; 1: every robot",
+     (0.01, 1.0)),
     ("keep_failed_bodies", False, "failed robots stay as static obstacles others detect", None),
     ("quiet_start_cores", 0.5, "the first step waits for the host's busy cores to fall below "
      "this (discovery traffic dying down); 0: do not wait", (0.0, 1024.0)),
@@ -700,9 +710,9 @@ class WorldNode(Node):
                                 (now if converged else None))
         xy = self.world.poses()[:, :2]
         if self._last_truth_xy is not None and self._last_truth_xy.shape == xy.shape:
-            moved = float(np.max(np.hypot(*(xy - self._last_truth_xy).T))) if xy.size else 0.0
-            # Still: nobody moved more than 1% of d_u since the last check.
-            still = moved < 0.01 * self.scenario.spacing
+            limit = self.settings.still_distance * self.scenario.spacing
+            still = (metrics.still_share(self._last_truth_xy, xy, limit)
+                     >= self.settings.still_share)
             self._still_since = (self._still_since if still and self._still_since is not None
                                  else (now if still else None))
         self._last_truth_xy = xy

@@ -242,6 +242,27 @@ def within_share(xy: np.ndarray, d_u: float, tolerance: float) -> float:
     return _within_share_of(nearest_distances(xy, 2), d_u, tolerance)
 
 
+def still_share(previous_xy: np.ndarray, xy: np.ndarray, limit: float) -> float:
+    """Share of robots that moved less than ``limit`` between two snapshots.
+
+    Args:
+        previous_xy: (n, 2) robot positions at the earlier snapshot, metres, world frame.
+        xy: (n, 2) the same robots' positions now, in the same order.
+        limit: metres.
+
+    Returns:
+        Share in [0, 1]; 1.0 for no robots (nobody moved). A robot whose displacement is not
+        finite has not stayed still.
+    """
+    previous_xy, xy = _as_xy(previous_xy), _as_xy(xy)
+    if previous_xy.shape != xy.shape:
+        raise ValueError(f"snapshots of different swarms: {previous_xy.shape} and {xy.shape}")
+    if len(xy) == 0:
+        return 1.0
+    moved = np.hypot(*(xy - previous_xy).T)
+    return float(np.count_nonzero(moved < limit)) / len(xy)
+
+
 def coordination(xy: np.ndarray, d_u: float, radius: float = COORDINATION_RADIUS) -> np.ndarray:
     """Number of other robots within ``radius * d_u`` of each robot (inclusive).
 
