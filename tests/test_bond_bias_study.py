@@ -15,13 +15,20 @@ from bond_bias import bond_pairs  # noqa: E402
 from study_headless import study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
+from swarm_world.core.sensing import to_body  # noqa: E402
 
 
 def _true_body_frame(poses: np.ndarray, i: int) -> np.ndarray:
     """Every other robot in robot i's body frame (x forward, y left), metres."""
-    cos, sin = np.cos(poses[i, 2]), np.sin(poses[i, 2])
-    others = np.delete(poses[:, :2], i, axis=0) - poses[i, :2]
-    return others @ np.array([[cos, -sin], [sin, cos]])
+    return to_body(poses, i, np.delete(poses[:, :2], i, axis=0))
+
+
+def test_the_body_frame_is_x_forward_y_left() -> None:
+    poses = np.array([[1.0, 2.0, 0.5]])
+    ahead = poses[0, :2] + [np.cos(0.5), np.sin(0.5)]
+    left = poses[0, :2] + [-np.sin(0.5), np.cos(0.5)]
+    np.testing.assert_allclose(to_body(poses, 0, np.array([ahead, left])), [[1, 0], [0, 1]],
+                               atol=1e-12)
 
 
 @pytest.mark.parametrize("scale", [1.0, 1.03])

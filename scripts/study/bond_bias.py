@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from study_headless import robot_overrides, study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
+from swarm_world.core.sensing import to_body  # noqa: E402
 
 
 def bond_pairs(state: headless.HeadlessRun, match: float = 0.3,
@@ -36,10 +37,7 @@ def bond_pairs(state: headless.HeadlessRun, match: float = 0.3,
         positions = state.cores[name].neighbours.estimate().positions
         if positions.shape[0] == 0:
             continue
-        cos, sin = np.cos(poses[i, 2]), np.sin(poses[i, 2])
-        relative = np.delete(poses[:, :2] - poses[i, :2], i, axis=0)
-        body = np.column_stack((cos * relative[:, 0] + sin * relative[:, 1],
-                                -sin * relative[:, 0] + cos * relative[:, 1]))
+        body = to_body(poses, i, np.delete(poses[:, :2], i, axis=0))
         for estimate in positions:
             gaps = np.hypot(*(body - estimate).T)
             nearest = int(np.argmin(gaps))

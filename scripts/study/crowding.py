@@ -20,21 +20,22 @@ from collections import Counter, deque
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from study_headless import robot_overrides, study_scenario  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
+from swarm_world.core.pairs import pairs_within  # noqa: E402
 
 
 def close_pairs(xy: np.ndarray, closer: float) -> list[tuple[int, int, float]]:
     """(i, j, gap) of every pair of positions (n, 2) nearer than ``closer``, i < j, in order;
     gaps in the units of ``xy``."""
-    pairs = cKDTree(xy).query_pairs(closer, output_type="ndarray")
-    ordered = sorted(map(tuple, pairs.tolist()))
-    return [(a, b, float(np.hypot(*(xy[a] - xy[b])))) for a, b in ordered]
+    first, second = pairs_within(xy, xy, closer)  # both ways, sorted by the first
+    once = first < second
+    return [(int(a), int(b), float(np.hypot(*(xy[a] - xy[b]))))
+            for a, b in zip(first[once], second[once])]
 
 
 def main() -> int:
