@@ -66,3 +66,8 @@ def test_a_still_share_outside_zero_to_one_is_refused_in_one_line(share: float) 
 def test_a_still_distance_of_zero_is_refused_in_one_line() -> None:
     with pytest.raises(ValueError, match=r"^still_distance must be > 0, got 0.0$"):
         _settings(scenario_file="flat.yaml", still_distance=0.0)
+
+
+def test_converged_holes_below_minus_one_is_refused_in_one_line() -> None:
+    with pytest.raises(ValueError, match=r"^converged_holes must be >= -1 \(-1: any\), got -2$"):
+        _settings(scenario_file="flat.yaml", converged_holes=-2)

@@ -22,9 +22,10 @@ world:
     metrics_every: 10           # steps between metric updates
     stop_when_converged: true
     converged_share: 0.95       # within d_u +-5% share that counts as converged
+    converged_holes: 0          # ... with at most this many holes (-1: any)
     settle_time: 10.0           # sim s converged and still before the run ends
-    still_distance: 0.01        # d_u: a robot that moved less since the last metric update is still
-    still_share: 1.0            # the swarm is still when this share of its robots is; 1: all
+    still_distance: 0.05        # d_u: a robot that moved less since the last metric update is still
+    still_share: 0.95           # the swarm is still when this share of its robots is; 1: all
     keep_failed_bodies: false   # failed robots stay as obstacles
     quiet_start_cores: 0.5      # first step waits for the host below this many busy cores; 0: no wait
     quiet_start_timeout: 30.0   # s: at most this long

@@ -144,7 +144,8 @@ def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
         f"`{folder.relative_to(REPO) if folder.is_relative_to(REPO) else folder}`.",
         "Separate robot processes, lockstep, 10% range noise (σ = 10% of the range, bearing σ = "
         "0.02 rad), Kalman filter on, the scenario's seed for both laws. Each run stops once "
-        "converged (within d_u ± 5% ≥ 95% and the swarm still for 10 s) or at its time limit.",
+        "converged (within d_u ± 5% ≥ 95% with no hole, and 95% of the robots moving less than "
+        "5% of d_u a second, both for 10 s: `ros2_ws/params/world.yaml`) or at its time limit.",
         "",
         "| scenario | law | robots | time s | within ±5% | within ±1% | nearest / d_u | "
         "coordination | holes | components | contacts | min distance end / run | wall row / d_u "

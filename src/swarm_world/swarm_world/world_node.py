@@ -22,7 +22,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, Twist
@@ -43,10 +42,10 @@ from swarm_msgs_py import convert, messages, names, polling, qos
 from swarm_msgs_py.errors import MessageError
 from swarm_msgs_py.ratelimit import RateLimit
 from swarm_world.bag import QoSDescription
-from swarm_world.core import metrics
 from swarm_world.core.lockstep import StepBarrier, StepTiming
 from swarm_world.core.quiet import HostQuiet, cpu_counters
 from swarm_world.core.scenario import Scenario, ScenarioError, lattice_capacity, load_scenario
+from swarm_world.core.stopping import ConvergenceClock, StopRule
 from swarm_world.core.world import World
 from swarm_world.recorder import BagRecorder
 
@@ -74,6 +73,7 @@ class WorldSettings:
     metrics_every: int
     stop_when_converged: bool
     converged_share: float
+    converged_holes: int
     settle_time: float
     still_distance: float
     still_share: float
@@ -91,6 +91,8 @@ class WorldSettings:
         for name in ("converged_share", "still_share"):
             if not 0 < getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in (0, 1], got {getattr(self, name)}")
+        if self.converged_holes < -1:
+            raise ValueError(f"converged_holes must be >= -1 (-1: any), got {self.converged_holes}")
         if not self.still_distance > 0:
             raise ValueError(f"still_distance must be > 0, got {self.still_distance}")
         if self.markers_every < 1 or self.metrics_every < 1:
@@ -151,11 +153,12 @@ _PARAMETERS = (
      None),
     ("converged_share", 0.95, "share of robots within d_u +-5% that counts as converged",
      (0.01, 1.0)),
+    ("converged_holes", 0, "most holes a converged swarm may have; -1: any", (-1, 100_000)),
     ("settle_time", 10.0, "converged must hold, and robots be still, this long, sim s",
      (0.0, 1e5)),
-    ("still_distance", 0.01, "a robot that moved less than this (in d_u) since the last "
+    ("still_distance", 0.05, "a robot that moved less than this (in d_u) since the last "
      "metrics update is still", (1e-6, 10.0)),
-    ("still_share", 1.0, "the swarm is still when this share of its robots is; 1: every robot",
+    ("still_share", 0.95, "the swarm is still when this share of its robots is; 1: every robot",
      (0.01, 1.0)),
     ("keep_failed_bodies", False, "failed robots stay as static obstacles others detect", None),
     ("quiet_start_cores", 0.5, "the first step waits for the host's busy cores to fall below "
@@ -301,11 +304,12 @@ class WorldNode(Node):
         self._host_sampled_at = -math.inf
         self.first_step_wall: float | None = None
         self.last_metrics: dict = {}
-        self.converged_since: float | None = None
+        settings = self.settings
+        self.convergence = ConvergenceClock(StopRule(
+            settings.converged_share, settings.converged_holes, settings.settle_time,
+            settings.still_distance * self.scenario.spacing, settings.still_share))
         self.late_total = 0
         self.roster: list[str] = []
-        self._last_truth_xy: np.ndarray | None = None
-        self._still_since: float | None = None
         self._rate_window: list[tuple[float, int]] = []
         self._unmatched: list[str] = []
         self._labels: dict[str, Marker] = {}  # the markers' name labels, by robot
@@ -703,19 +707,8 @@ class WorldNode(Node):
     def update_metrics(self) -> None:
         values = self.world.metrics()
         self.last_metrics = values
-        now = self.world.time
-        converged = values["within5"] >= self.settings.converged_share
-        self.converged_since = (self.converged_since if converged and
-                                self.converged_since is not None else
-                                (now if converged else None))
-        xy = self.world.poses()[:, :2]
-        if self._last_truth_xy is not None and self._last_truth_xy.shape == xy.shape:
-            limit = self.settings.still_distance * self.scenario.spacing
-            still = (metrics.still_share(self._last_truth_xy, xy, limit)
-                     >= self.settings.still_share)
-            self._still_since = (self._still_since if still and self._still_since is not None
-                                 else (now if still else None))
-        self._last_truth_xy = xy
+        self.convergence.update(self.world.time, values["within5"], values["holes"],
+                                self.world.poses()[:, :2])
 
     def should_finish(self) -> bool:
         world = self.world
@@ -725,12 +718,9 @@ class WorldNode(Node):
         if not world.names:
             self.finish_reason = "no robots left"
             return True
-        if self.settings.stop_when_converged and self.converged_since is not None:
-            settle = self.settings.settle_time
-            if (world.time - self.converged_since >= settle and self._still_since is not None
-                    and world.time - self._still_since >= settle):
-                self.finish_reason = "converged"
-                return True
+        if self.settings.stop_when_converged and self.convergence.settled(world.time):
+            self.finish_reason = "converged"
+            return True
         return False
 
     def finish(self) -> None:
