@@ -96,3 +96,11 @@ def test_a_hole_is_not_converged_unless_holes_are_allowed() -> None:
     two = ConvergenceClock(StopRule(0.95, 2, 10.0, 0.05, 0.95))
     feed(two, range(3), [1.0] * 3, [xy] * 3, holes=[2, 2, 3])
     assert two.converged_since is None
+
+
+def test_held_for_is_how_long_each_has_held_and_minus_one_when_it_does_not() -> None:
+    clock = ConvergenceClock(RULE)
+    feed(clock, range(0, 6), [0.5, 0.5, 0.96, 0.96, 0.96, 0.96], [grid()] * 6)
+    assert clock.held_for(5.0) == (3.0, 4.0)
+    clock.update(6.0, 0.5, 0, grid() + [1.0, 0.0])
+    assert clock.held_for(6.0) == (-1.0, -1.0)

@@ -787,6 +787,8 @@ class WorldNode(Node):
         if busy is not None:
             values["host_busy_cores"] = round(busy, 2)
         values.update(self.timing.summary())
+        converged_for, still_for = self.convergence.held_for(self.world.time)
+        values["converged_for"], values["still_for"] = round(converged_for, 1), round(still_for, 1)
         for key in ("within5", "within1", "coordination_mean", "holes", "components",
                     "contacts", "nn_mean", "min_distance"):
             if key in self.last_metrics and self.last_metrics[key] is not None:

@@ -82,6 +82,12 @@ class ConvergenceClock:
             self.still_since = _held_since(self.still_since, still, now)
         self._last_xy = xy
 
+    def held_for(self, now: float) -> tuple[float, float]:
+        """How long converged and still have each held at sim time ``now``, seconds; -1 for
+        one that does not hold (what the world reports on ``/diagnostics``)."""
+        return tuple(-1.0 if since is None else now - since
+                     for since in (self.converged_since, self.still_since))
+
     def settled(self, now: float) -> bool:
         """Whether converged and still have both held for ``settle_time`` at sim time ``now``."""
         settle = self.rule.settle_time
