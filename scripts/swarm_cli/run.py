@@ -249,11 +249,18 @@ def status_line(status: dict[str, str], expected: int) -> str:
                 f"discovery traffic to die down (host at {status.get('host_busy_cores', '?')}"
                 f" busy cores), {status.get('wall_time', '0')} s")
     within5 = float(status.get("within5", 0.0))
-    return (f"t = {float(status.get('sim_time', 0)):7.1f} s  step {status.get('step', 0):>6}  "
+    line = (f"t = {float(status.get('sim_time', 0)):7.1f} s  step {status.get('step', 0):>6}  "
             f"{float(status.get('steps_per_second', 0)):5.1f} steps/s  robots "
             f"{status.get('robots_alive', '?')}  within d_u±5%: {within5:4.0%}  coordination "
-            f"{float(status.get('coordination_mean', 0)):.2f}  holes {status.get('holes', '?')}"
-            f"  [{phase}]")
+            f"{float(status.get('coordination_mean', 0)):.2f}  holes {status.get('holes', '?')}")
+    # Once converged, how long it has held and how long the swarm has been still: the run
+    # stops as converged when both reach the world's settle_time.
+    converged_for = float(status.get("converged_for", -1.0))
+    if converged_for >= 0:
+        still_for = float(status.get("still_for", -1.0))
+        line += (f"  converged {converged_for:.0f} s, "
+                 + (f"still {still_for:.0f} s" if still_for >= 0 else "moving"))
+    return line + f"  [{phase}]"
 
 
 def _act_on(event, procs: ProcessSet, launch, progress: Progress) -> None:
