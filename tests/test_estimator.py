@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -112,3 +114,29 @@ def test_the_motion_estimate_tells_a_still_neighbour_from_a_moving_one() -> None
         is None
     assert NeighbourTracker(EstimatorParams(adaptive=False)).step(reading, EgoMotion()).motion \
         is None
+
+
+def test_a_pickled_tracker_goes_on_exactly_as_the_original() -> None:
+    # The stacked filter keeps its matrices in buffers written through block views; a pickle
+    # that copied views and buffers apart left the restored filter reading stale matrices.
+    # Three neighbours while the robot drives about, pickled mid-way, then both trackers fed
+    # the same readings and motions: their estimates must stay equal to the bit.
+    rng = np.random.default_rng(9)
+    others = np.array([[1.2, 0.3, 0.0], [-0.8, 1.0, 0.0], [0.4, -1.5, 0.0]])
+    steps = []
+    robot = np.zeros(3)
+    for step in range(80):
+        reading = sense_robots(np.vstack((robot, others)), 2.5, NoiseModel(0.10, 0.02), rng)[0]
+        u, omega = 0.2 * np.sin(step / 7), 0.9 * np.cos(step / 5)
+        dx, dy, dtheta = (float(v) for v in arc_displacement(u, omega, 0.1))
+        steps.append((reading, EgoMotion(dx, dy, dtheta)))
+        cos, sin = np.cos(robot[2]), np.sin(robot[2])
+        robot = robot + np.array([cos * dx - sin * dy, sin * dx + cos * dy, dtheta])
+    original = NeighbourTracker(PARAMS)
+    for reading, ego in steps[:40]:
+        original.step(reading, ego)
+    restored = pickle.loads(pickle.dumps(original))
+    for reading, ego in steps[40:]:
+        a, b = original.step(reading, ego), restored.step(reading, ego)
+        assert np.array_equal(a.positions, b.positions)
+        assert np.array_equal(a.sigmas, b.sigmas) and np.array_equal(a.motion, b.motion)

@@ -205,6 +205,13 @@ class _Stacked:
         # R of the update by its number of matched tracks m: (2m x 2m buffer, its block view).
         self.R: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
+    def __reduce__(self):
+        # The block views share memory with the buffers; a pickle would copy each on its own,
+        # and writing the views would then no longer reach the filter (a restored run drifted
+        # from the uninterrupted one from its first step). Every buffer is rewritten before it
+        # is read each step, so a fresh one of the same size is the same filter.
+        return _Stacked, (self.pairs.shape[0],)
+
     def measurement_noise(self, matched: int) -> tuple[np.ndarray, np.ndarray]:
         buffers = self.R.get(matched)
         if buffers is None:
