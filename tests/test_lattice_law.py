@@ -418,13 +418,48 @@ def test_deep_inside_a_vacancy_is_stepped_into_either_way() -> None:
         np.testing.assert_allclose(decision.target, vacancy, atol=0.02)
 
 
-def test_a_vacancy_toward_the_free_surface_is_not_stepped_into() -> None:
+@pytest.mark.parametrize("unseen_unknown", [False, True])
+def test_a_vacancy_toward_the_free_surface_is_not_stepped_into(unseen_unknown: bool) -> None:
     # Deep in a patch whose free surface is in view beyond the vacancy: stepping in would move
-    # the vacancy away from the surface.
+    # the vacancy away from the surface. Counting the sites out of view as unknown must not
+    # make the free surface an enclosed hole: what is held round it leaves half a turn open.
     vacancy = np.array([1.0, 0.0])
     points = sites_around(np.zeros(2))
     points = points[(np.hypot(*(points - vacancy).T) > 1e-6) & (points[:, 0] < 1.6)]
-    decision = law(migrate_probability=1.0, claim_probability=0.0).decide(perception(points))
+    decision = law(migrate_probability=1.0, claim_probability=0.0,
+                   unseen_unknown=unseen_unknown).decide(perception(points))
+    assert decision.mode != "migrate"
+
+
+def test_a_hole_of_three_sites_whose_far_rim_is_out_of_view_is_stepped_into() -> None:
+    # Deep inside, a hole of three sites: (1, 0) and (0.5, sqrt3/2) next to the robot and
+    # (1.5, sqrt3/2) beyond them. That far site's ring reaches 2.65 d_u from the robot, beyond
+    # what it sees, so the plain test calls the hole open; with unseen_unknown the held sites
+    # seen round it (gaps of at most 120 degrees) close it, and the robot steps into one of
+    # the two sites next to it.
+    hole = np.array([[1.0, 0.0], [0.5, SQRT3 / 2], [1.5, SQRT3 / 2]])
+    points = sites_around(np.zeros(2))
+    for site in hole:
+        points = points[np.hypot(*(points - site).T) > 1e-6]
+    view = perception(points)
+    plain = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
+    assert plain.mode != "migrate"
+    decision = law(migrate_probability=1.0, claim_probability=0.0,
+                   unseen_unknown=True).decide(view)
+    assert decision.mode == "migrate"
+    assert min(np.hypot(*(hole[:2] - decision.target).T)) < 0.02
+
+
+def test_a_hole_seen_from_one_side_only_is_not_taken_for_enclosed() -> None:
+    # The same kind of hole pointing straight away from the robot, (1, 0), (2, 0) and the site
+    # between them: beyond it nothing is in view, and what is held round it leaves about 200
+    # degrees open, as a notch of the free surface would.
+    hole = np.array([[1.0, 0.0], [2.0, 0.0], [1.5, SQRT3 / 2]])
+    points = sites_around(np.zeros(2))
+    for site in hole:
+        points = points[np.hypot(*(points - site).T) > 1e-6]
+    decision = law(migrate_probability=1.0, claim_probability=0.0,
+                   unseen_unknown=True).decide(perception(points))
     assert decision.mode != "migrate"
 
 

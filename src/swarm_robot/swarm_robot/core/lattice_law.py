@@ -83,6 +83,11 @@ _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # np.triu_indices(m, 1), 
 # Surface drift (LatticeParams.surface_drift) is for robots in at most this many triangles: the
 # ends of arms and ledges; a robot on a straight free edge of the lattice is in four.
 _DRIFT_SCORE = 2
+# With LatticeParams.unseen_unknown, a hole whose far rim is out of view is enclosed when the
+# held sites round it leave no wider gap than this, radians. The metric's holes
+# (swarm_world.core.metrics) allow 100 degrees; a robot on the rim of a hole 2-3 d_u across
+# sees all but about a quarter of it, while a notch of the free surface leaves half a turn open.
+_ENCLOSING_GAP = math.radians(150.0)
 
 
 def _upper_pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -114,6 +119,13 @@ class LatticeParams:
         claim_probability: chance per step to start a surface-tension move, once worth it.
         migrate_probability: chance per step to step into an enclosed vacancy on the border side.
         migrate_cluster: largest enclosed hole, in sites, whose sites are stepped into.
+        unseen_unknown: in vacancy migration's test of whether a hole is enclosed, a site out
+            of view next to one of the hole's far sites counts as neither held nor open, and
+            the hole must instead be closed round by the held sites seen (no gap over
+            ``_ENCLOSING_GAP``). The far rim of a hole of two to four sites lies beyond what a
+            robot can judge, and counting it open made such a hole deep inside look like a
+            notch of the free surface, for good (``docs/algorithm_default_law.md``, "Holes
+            whose far rim is out of view"). Off by default: ``docs/results.md`` is without it.
         surface_drift: a robot in at most two triangles (score <= 2) with nothing better in
             reach slides to an adjacent site of no lower score on the side where more robots
             are seen, with ``claim_probability`` per step; never back onto the site it last
@@ -169,6 +181,7 @@ class LatticeParams:
     claim_probability: float = 0.25
     migrate_probability: float = 0.05
     migrate_cluster: int = 4
+    unseen_unknown: bool = False
     surface_drift: bool = True
     claim_steps: int = 200
     reached: float = 0.15
@@ -954,7 +967,8 @@ class LatticeLaw:
             # the whole hole travels, not single vacancies only.
             if (len(hole) > self.params.migrate_cluster - 1
                     or sites.score[row] + len(hole) < sites.score[0]
-                    or not self._enclosed(sites, held, [row, *hole])):
+                    or not self._enclosed(sites, held, [row, *hole],
+                                          self.params.unseen_unknown, self.params.spacing)):
                 continue
             if borders:
                 line = min(borders, key=lambda b: b.distance)
@@ -976,18 +990,46 @@ class LatticeLaw:
         return best
 
     @staticmethod
-    def _enclosed(sites: Survey, held: np.ndarray, hole: list[int]) -> bool:
+    def _enclosed(sites: Survey, held: np.ndarray, hole: list[int],
+                  unseen_unknown: bool = False, spacing: float = 1.0) -> bool:
         """Whether the empty grid rows ``hole`` are all in view and held all round (by robots
         or the border): an enclosed hole, not a notch of the free surface. One open site round
         each is forgiven: in a strained patch a robot's fit can put a held site a little off
-        its robot."""
+        its robot.
+
+        With ``unseen_unknown``, a site out of view round a hole site that is not next to the
+        own site does not count as open (nobody can see whether it is held; the ring of a site
+        next to the own one is always in view, within 2 d_u). A hole with such a site must
+        then be closed round by what is seen: the held sites within 2 ``spacing`` (metres) of
+        its centre, the own site among them, leave no gap wider than ``_ENCLOSING_GAP``."""
         inside = set(hole) | {0}
+        adjacent = GRID_NEIGHBOURS[0]
+        unknown = False
         for k in hole:
             if k < 0 or not sites.visible[k]:
                 return False
-            if sum(1 for m in GRID_NEIGHBOURS[k] if m not in inside and not held[m]) > 1:
+            skip_unseen = unseen_unknown and k not in adjacent
+            opened = 0
+            for m in GRID_NEIGHBOURS[k]:
+                if m in inside or held[m]:
+                    continue
+                if skip_unseen and (m < 0 or not sites.visible[m]):
+                    unknown = True
+                else:
+                    opened += 1
+            if opened > 1:
                 return False
-        return True
+        if not unknown:
+            return True
+        rim_held = held[:-1].copy()
+        rim_held[0] = True  # the robot's own site
+        rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
+        rim = rim[np.hypot(rim[:, 0], rim[:, 1]) < 2.0 * spacing]
+        if rim.shape[0] < 3:
+            return False
+        angles = np.sort(np.arctan2(rim[:, 1], rim[:, 0]))
+        gaps = np.diff(np.append(angles, angles[0] + 2.0 * math.pi))
+        return float(gaps.max()) < _ENCLOSING_GAP
 
     def _commit(self, sites: Survey, row: int, mode: str) -> tuple[int, str]:
         self._claim = sites.positions[row].copy()
