@@ -73,6 +73,21 @@ def study_scenario(name: str, seed: int, robots: int = 0) -> Scenario:
     return scenario.with_overrides(seed=seed, **({"robots": robots} if robots else {}))
 
 
+def add_run_arguments(parser: argparse.ArgumentParser, scenario: str = "flat") -> None:
+    """The arguments of a study of one headless run: --scenario, --robots, --seed and -r."""
+    parser.add_argument("--scenario", default=scenario, help="flat, curved, obstacle or a path")
+    parser.add_argument("--robots", type=int, default=0, help="0: the scenario's count")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
+                        help="RobotParams override; lattice.<setting>=V for a law setting")
+
+
+def start_run(args: argparse.Namespace) -> headless.HeadlessRun:
+    """The headless run that :func:`add_run_arguments`' arguments describe, at step 0."""
+    return headless.start(study_scenario(args.scenario, args.seed, args.robots),
+                          robot_overrides(args.r))
+
+
 def bond_stats(xy: np.ndarray, spacing: float) -> tuple[float, float]:
     """Mean and standard deviation of every bond (pair within 1.15 d_u), in d_u.
 

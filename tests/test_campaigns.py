@@ -56,3 +56,14 @@ def test_ctrl_c_stops_the_campaign(stub, tmp_path) -> None:
 def test_a_run_stopped_from_elsewhere_stops_the_campaign(stub, tmp_path) -> None:
     with pytest.raises(SystemExit, match="interrupted"):
         campaigns._run(["--interrupted"], tmp_path / "c")
+
+
+def test_the_results_page_states_the_stop_rule_the_world_is_given() -> None:
+    world = {"converged_share": 0.95, "converged_holes": 0, "still_share": 0.9,
+             "still_distance": 0.05, "metrics_every": 10, "settle_time": 10.0}
+    text = campaigns._stop_rule_text(world)
+    assert text.startswith("converged (within d_u ± 5% ≥ 95% with no hole, and 90% of the robots "
+                           "moving less than 0.05 d_u between metric updates, every 10 steps; "
+                           "both for 10 s")
+    assert " with at most 2 holes," in campaigns._stop_rule_text({**world, "converged_holes": 2})
+    assert "hole" not in campaigns._stop_rule_text({**world, "converged_holes": -1})

@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import robot_overrides, study_scenario  # noqa: E402
+from study_headless import add_run_arguments, start_run  # noqa: E402
 
 from swarm_cli import headless  # noqa: E402
 from swarm_world.core.sensing import to_body  # noqa: E402
@@ -50,16 +50,11 @@ def bond_pairs(state: headless.HeadlessRun, match: float = 0.3,
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="flat", help="flat, curved, obstacle or a path")
-    parser.add_argument("--robots", type=int, default=0, help="0: the scenario's count")
-    parser.add_argument("--seed", type=int, default=1)
+    add_run_arguments(parser)
     parser.add_argument("--steps", type=int, nargs="+", default=[300, 700],
                         help="report at these steps")
-    parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
-                        help="RobotParams override; lattice.<setting>=V for a law setting")
     args = parser.parse_args()
-    state = headless.start(study_scenario(args.scenario, args.seed, args.robots),
-                           robot_overrides(args.r))
+    state = start_run(args)
     for step in sorted(args.steps):
         while state.step < step:
             state.advance()

@@ -23,9 +23,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import robot_overrides, study_scenario  # noqa: E402
+from study_headless import add_run_arguments, start_run  # noqa: E402
 
-from swarm_cli import headless  # noqa: E402
 from swarm_world.core.pairs import pairs_within  # noqa: E402
 
 
@@ -40,17 +39,12 @@ def close_pairs(xy: np.ndarray, closer: float) -> list[tuple[int, int, float]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="obstacle", help="flat, curved, obstacle or a path")
-    parser.add_argument("--robots", type=int, default=0, help="0: the scenario's count")
-    parser.add_argument("--seed", type=int, default=1)
+    add_run_arguments(parser, scenario="obstacle")
     parser.add_argument("--steps", type=int, nargs="+", default=[1000], help="report at these")
     parser.add_argument("--closer", type=float, default=0.7, help="pairs nearer than this, d_u")
     parser.add_argument("--window", type=int, default=50, help="steps of rule history")
-    parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
-                        help="RobotParams override; lattice.<setting>=V for a law setting")
     args = parser.parse_args()
-    state = headless.start(study_scenario(args.scenario, args.seed, args.robots),
-                           robot_overrides(args.r))
+    state = start_run(args)
     du = state.scenario.spacing
     history: list[deque] = [deque(maxlen=args.window) for _ in state.world.names]
     for step in sorted(args.steps):

@@ -1,10 +1,10 @@
 """When would a run stop as converged, for each of several stillness settings? Headless.
 
 Runs a scenario headless (the ROS run, to the bit) and feeds the world's own converged-stop
-bookkeeping (``swarm_world.core.stopping``) once a sim second, as the world does with its
-defaults (``metrics_every`` 10 steps), one clock per setting. Prints, for each setting, the
-sim time at which the run would have stopped and the metrics then; the run goes on until
-every setting has stopped or ``--steps`` is reached.
+bookkeeping (``swarm_world.core.stopping``) every ``metrics_every`` steps, as the world does,
+one clock per setting; the defaults are the world's (``ros2_ws/params/world.yaml``). Prints,
+for each setting, the sim time at which the run would have stopped and the metrics then; the
+run goes on until every setting has stopped or ``--steps`` is reached.
 
     .venv/bin/python scripts/study/stop_rule.py --scenario flat --seed 1
     .venv/bin/python scripts/study/stop_rule.py --seed 3 --settings 0.01:1.0 0.05:0.95 \
@@ -19,9 +19,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import robot_overrides, study_scenario  # noqa: E402
+from study_headless import add_run_arguments, start_run  # noqa: E402
 
-from swarm_cli import headless  # noqa: E402
+from swarm_cli.run import world_defaults  # noqa: E402
 from swarm_world.core.stopping import ConvergenceClock, StopRule  # noqa: E402
 
 
@@ -37,24 +37,22 @@ def parse_setting(text: str) -> tuple[float, float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="flat", help="flat, curved, obstacle or a path")
-    parser.add_argument("--robots", type=int, default=0, help="0: the scenario's count")
-    parser.add_argument("--seed", type=int, default=1)
+    add_run_arguments(parser)
     parser.add_argument("--steps", type=int, default=3000, help="at most this many steps")
     parser.add_argument("--settings", nargs="+", type=parse_setting,
                         default=[(0.01, 1.0), (0.03, 0.95), (0.05, 0.95), (0.1, 0.95)],
                         metavar="DISTANCE:SHARE",
                         help="still_distance (d_u) and still_share of each clock")
-    parser.add_argument("--converged-share", type=float, default=0.95)
-    parser.add_argument("--converged-holes", type=int, default=0, help="-1: any")
-    parser.add_argument("--settle-time", type=float, default=10.0, help="sim s")
-    parser.add_argument("--every", type=int, default=10, help="steps between updates")
-    parser.add_argument("-r", action="append", default=[], metavar="PARAM=VALUE",
-                        help="RobotParams override; lattice.<setting>=V for a law setting")
+    world = world_defaults()
+    parser.add_argument("--converged-share", type=float, default=world["converged_share"])
+    parser.add_argument("--converged-holes", type=int, default=world["converged_holes"],
+                        help="-1: any")
+    parser.add_argument("--settle-time", type=float, default=world["settle_time"], help="sim s")
+    parser.add_argument("--every", type=int, default=world["metrics_every"],
+                        help="steps between updates")
     args = parser.parse_args()
-    state = headless.start(study_scenario(args.scenario, args.seed, args.robots),
-                           robot_overrides(args.r))
-    du, dt = state.scenario.spacing, state.scenario.dt
+    state = start_run(args)
+    du = state.scenario.spacing
     clocks = {setting: ConvergenceClock(StopRule(args.converged_share, args.converged_holes,
                                                  args.settle_time, setting[0] * du, setting[1]))
               for setting in args.settings}
@@ -62,7 +60,7 @@ def main() -> int:
     while state.step < args.steps and waiting:
         for _ in range(args.every):
             state.advance()
-        now = state.step * dt
+        now = state.time
         metrics = state.metrics()
         xy = state.poses[:, :2]
         for setting, clock in list(waiting.items()):

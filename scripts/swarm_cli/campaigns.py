@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from swarm_cli import fig9
-from swarm_cli.run import REPO, RUNS, resolve_scenario
+from swarm_cli.run import REPO, RUNS, resolve_scenario, world_defaults
 from swarm_world.core.scenario import load_scenario
 
 SWARM = REPO / "scripts" / "swarm"
@@ -136,6 +136,18 @@ _TARGETS = (
 )
 
 
+def _stop_rule_text(world: dict) -> str:
+    """The world's converged stop, in words, from its parameters (``world.yaml``'s)."""
+    holes = world["converged_holes"]
+    hole_text = ("" if holes < 0 else " with no hole" if holes == 0
+                 else f" with at most {holes} holes")
+    return (f"converged (within d_u ± 5% ≥ {world['converged_share']:.0%}{hole_text}, and "
+            f"{world['still_share']:.0%} of the robots moving less than "
+            f"{world['still_distance']:g} d_u between metric updates, every "
+            f"{world['metrics_every']} steps; both for {world['settle_time']:g} s: "
+            "`ros2_ws/params/world.yaml`)")
+
+
 def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
     lines = [
         "# Results: the paper's law and the default law on the paper's scenarios",
@@ -144,8 +156,7 @@ def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
         f"`{folder.relative_to(REPO) if folder.is_relative_to(REPO) else folder}`.",
         "Separate robot processes, lockstep, 10% range noise (σ = 10% of the range, bearing σ = "
         "0.02 rad), Kalman filter on, the scenario's seed for both laws. Each run stops once "
-        "converged (within d_u ± 5% ≥ 95% with no hole, and 95% of the robots moving less than "
-        "5% of d_u a second, both for 10 s: `ros2_ws/params/world.yaml`) or at its time limit.",
+        f"{_stop_rule_text(world_defaults())} or at its time limit.",
         "",
         "| scenario | law | robots | time s | within ±5% | within ±1% | nearest / d_u | "
         "coordination | holes | components | contacts | min distance end / run | wall row / d_u "

@@ -166,9 +166,14 @@ def fixed_robot_parameters(scenario: Scenario, options: RunOptions) -> dict:
                 law=options.law, filtered=options.filtered)
 
 
+def world_defaults() -> dict:
+    """The world node's parameters as `ros2_ws/params/world.yaml` sets them."""
+    return yaml.safe_load((PARAMS / "world.yaml").read_text())["world"]["ros__parameters"]
+
+
 def world_parameters(scenario_path: Path, scenario: Scenario, options: RunOptions,
                      bag: Path) -> dict:
-    values = yaml.safe_load((PARAMS / "world.yaml").read_text())["world"]["ros__parameters"]
+    values = world_defaults()
     planned = scenario.faults.fail or scenario.faults.replace
     values.update(scenario_file=str(scenario_path.resolve()), robots=scenario.robots,
                   seed=scenario.seed, max_time=float(scenario.max_time),

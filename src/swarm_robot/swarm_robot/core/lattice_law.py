@@ -967,8 +967,7 @@ class LatticeLaw:
             # the whole hole travels, not single vacancies only.
             if (len(hole) > self.params.migrate_cluster - 1
                     or sites.score[row] + len(hole) < sites.score[0]
-                    or not self._enclosed(sites, held, [row, *hole],
-                                          self.params.unseen_unknown, self.params.spacing)):
+                    or not self._enclosed(sites, held, [row, *hole])):
                 continue
             if borders:
                 line = min(borders, key=lambda b: b.distance)
@@ -989,9 +988,7 @@ class LatticeLaw:
                 best, best_rank = int(row), rank
         return best
 
-    @staticmethod
-    def _enclosed(sites: Survey, held: np.ndarray, hole: list[int],
-                  unseen_unknown: bool = False, spacing: float = 1.0) -> bool:
+    def _enclosed(self, sites: Survey, held: np.ndarray, hole: list[int]) -> bool:
         """Whether the empty grid rows ``hole`` are all in view and held all round (by robots
         or the border): an enclosed hole, not a notch of the free surface. One open site round
         each is forgiven: in a strained patch a robot's fit can put a held site a little off
@@ -1000,8 +997,9 @@ class LatticeLaw:
         With ``unseen_unknown``, a site out of view round a hole site that is not next to the
         own site does not count as open (nobody can see whether it is held; the ring of a site
         next to the own one is always in view, within 2 d_u). A hole with such a site must
-        then be closed round by what is seen: the held sites within 2 ``spacing`` (metres) of
-        its centre, the own site among them, leave no gap wider than ``_ENCLOSING_GAP``."""
+        then be closed round by what is seen: the held sites within 2 d_u of its centre, the
+        own site among them, leave no gap wider than ``_ENCLOSING_GAP``."""
+        unseen_unknown = self.params.unseen_unknown
         inside = set(hole) | {0}
         adjacent = GRID_NEIGHBOURS[0]
         unknown = False
@@ -1024,7 +1022,7 @@ class LatticeLaw:
         rim_held = held[:-1].copy()
         rim_held[0] = True  # the robot's own site
         rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
-        rim = rim[np.hypot(rim[:, 0], rim[:, 1]) < 2.0 * spacing]
+        rim = rim[np.hypot(rim[:, 0], rim[:, 1]) < 2.0 * self.params.spacing]
         if rim.shape[0] < 3:
             return False
         angles = np.sort(np.arctan2(rim[:, 1], rim[:, 0]))
