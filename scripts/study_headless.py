@@ -28,19 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from swarm_cli import headless  # noqa: E402
 from swarm_cli.run import resolve_scenario  # noqa: E402
+from swarm_cli.spread import parse_seeds  # noqa: E402
 from swarm_world.core.scenario import Scenario, Sensing, load_scenario  # noqa: E402
-
-
-def parse_seeds(text: str) -> list[int]:
-    """'1-5' or '1,3,7' to a list of seeds."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        if "-" in part:
-            low, high = part.split("-")
-            seeds.extend(range(int(low), int(high) + 1))
-        else:
-            seeds.append(int(part))
-    return seeds
 
 
 def _value(text: str) -> object:

@@ -14,7 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from swarm_cli import fig9
+from swarm_cli import fig9, spread
 from swarm_cli.run import REPO, RUNS, resolve_scenario, world_defaults
 from swarm_world.core.scenario import load_scenario
 
@@ -84,8 +84,14 @@ def figure9(scenario: str, robots: int | None, seed: int | None, max_time: float
 
 
 def results(scenarios: list[str], laws: list[str], max_time: float, docs: Path,
-            reuse: Path | None) -> int:
-    """Full-size runs of every scenario with every law; writes docs/results.md and its PNGs."""
+            reuse: Path | None, spread_seeds: list[int] | None = None,
+            spread_laws: list[str] | None = None) -> int:
+    """Full-size runs of every scenario with every law; writes docs/results.md and its PNGs.
+
+    ``spread_seeds``: each scenario also runs headless from these seeds with each law of
+    ``spread_laws`` (``swarm_cli.spread``), into ``<folder>/spread``, and the page gives how
+    many of them meet each target.
+    """
     folder = reuse or RUNS / f"results-{datetime.datetime.now():%Y%m%d-%H%M%S}"
     folder.mkdir(parents=True, exist_ok=True)
     images = docs / "img"
@@ -110,7 +116,10 @@ def results(scenarios: list[str], laws: list[str], max_time: float, docs: Path,
                                 str(max_time)], run_dir)
             shutil.copy(run_dir / "final.png", images / f"{scenario}-{law}.png")
             rows.append((scenario, law, summary))
-    (docs / "results.md").write_text(_results_page(rows, folder))
+    runs = [spread.SeedRun(scenario, law, seed, max_time) for scenario in scenarios
+            for law in (spread_laws or []) for seed in (spread_seeds or [])]
+    seeds = spread.spread(runs, folder / "spread") if runs else []
+    (docs / "results.md").write_text(_results_page(rows, folder, seeds))
     print(f"\n{docs / 'results.md'}")
     return 0
 
@@ -148,7 +157,75 @@ def _stop_rule_text(world: dict) -> str:
             "`ros2_ws/params/world.yaml`)")
 
 
-def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
+def _seed_list(seeds: list[int]) -> str:
+    """1, 2, 3, 5 as '1–3, 5'."""
+    parts, ordered = [], sorted(set(seeds))
+    start = previous = ordered[0]
+    for seed in ordered[1:] + [None]:
+        if seed is not None and seed == previous + 1:
+            previous = seed
+            continue
+        parts.append(f"{start}" if start == previous else f"{start}–{previous}")
+        if seed is not None:
+            start = previous = seed
+    return ", ".join(parts)
+
+
+def _spread_section(rows: list[tuple[str, str, dict]], seeds: list[dict]) -> list[str]:
+    """The page's section on the headless seeds: per scenario and law, how many runs meet
+    each target, and each seed's within ±5% and holes; and whether the scenario's own seed
+    gave the ROS run's figures."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for result in seeds:
+        groups.setdefault((result["scenario"], result["law"]), []).append(result)
+    seed_numbers = sorted({result["seed"] for result in seeds})
+    lines = [
+        "", "## Across seeds", "",
+        "A swarm of 100 robots is chaotic (a change of 1e-13 in one robot's target sends a run "
+        "elsewhere), so one run says little about a law. The same scenarios from seeds "
+        f"{_seed_list(seed_numbers)}, each run headless: the world and robot code of the runs "
+        "above without ROS, the same to the bit (`tests/integration/test_packed.py`), stopped by "
+        "the same rule at the same time limit (`scripts/swarm_cli/spread.py`). Runs meeting each "
+        "target of issue 3, of the runs made:", "",
+        "| scenario | law | runs | within ±5%: mean (min–max) | stopped converged | "
+        + " | ".join(name for name, _ in _TARGETS) + " | every target |",
+        "|---|---|---|---|---|" + "---|" * len(_TARGETS) + "---|"]
+    for (scenario, law), group in groups.items():
+        metrics = [result["metrics"] for result in group]
+        within = [m["within5"] for m in metrics]
+        converged = sum(result["finish_reason"] == "converged" for result in group)
+        every = sum(all(check(m) for _, check in _TARGETS) for m in metrics)
+        lines.append(
+            f"| {scenario} | {law} | {len(group)} | {sum(within) / len(within):.2f} "
+            f"({min(within):.2f}–{max(within):.2f}) | {converged} | " + " | ".join(
+                str(sum(bool(check(m)) for m in metrics)) for _, check in _TARGETS)
+            + f" | {every} |")
+    lines += ["", "Each seed: within ±5% / holes at the end, and the sim time if it stopped "
+              "converged:", ""]
+    for (scenario, law), group in groups.items():
+        lines.append(f"* {scenario}, {law}: " + ", ".join(
+            f"seed {r['seed']} {r['metrics']['within5']:.2f} / {r['metrics']['holes']}"
+            + (f" (converged at {r['time']:.0f} s)" if r["finish_reason"] == "converged" else "")
+            for r in group))
+    checks = []
+    for scenario, law, summary in rows:
+        own = load_scenario(resolve_scenario(scenario)).seed
+        match = [r for r in groups.get((scenario, law), []) if r["seed"] == own]
+        if match:
+            ros, alone = summary["metrics"], match[0]["metrics"]
+            same = all(ros[key] == alone[key] for key in ("within5", "holes", "min_distance")) \
+                and abs(ros["time"] - alone["time"]) < 1e-6
+            checks.append(f"{scenario} {law} seed {own}: "
+                          + ("the same figures as the run above" if same else
+                             f"**not the run above** (within ±5% {alone['within5']:.2f}, "
+                             f"holes {alone['holes']}, t = {alone['time']:.0f} s)"))
+    if checks:
+        lines += ["", "The scenarios' own seeds, headless: " + "; ".join(checks) + "."]
+    return lines
+
+
+def _results_page(rows: list[tuple[str, str, dict]], folder: Path,
+                  seeds: list[dict] | None = None) -> str:
     lines = [
         "# Results: the paper's law and the default law on the paper's scenarios",
         "",
@@ -186,6 +263,8 @@ def _results_page(rows: list[tuple[str, str, dict]], folder: Path) -> str:
               ""]
     for scenario, law, summary in rows:
         lines.append(f"* {scenario}, {law}: {summary['metrics']['coordination_histogram']}")
+    if seeds:
+        lines += _spread_section(rows, seeds)
     lines += ["", "## Final configurations", ""]
     for scenario, law, _ in rows:
         lines.append(f"### {scenario}, {law} law\n\n"

@@ -83,7 +83,16 @@ def _results(args: argparse.Namespace) -> int:
     from swarm_cli.run import REPO
 
     return campaigns.results(args.scenarios, args.laws, args.max_time, REPO / "docs",
-                             args.reuse)
+                             args.reuse, args.spread, args.spread_laws)
+
+
+def _seeds(text: str) -> list[int]:
+    from swarm_cli.spread import parse_seeds
+
+    try:
+        return parse_seeds(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -205,6 +214,11 @@ def parser() -> argparse.ArgumentParser:
     results.add_argument("--laws", nargs="+", default=["lattice", "paper"])
     results.add_argument("--max-time", type=float, default=300.0, help="sim s per run")
     results.add_argument("--reuse", type=Path, help="a results folder: keep its finished runs")
+    results.add_argument("--spread", type=_seeds, default="1-5", metavar="SEEDS",
+                         help="headless runs of each scenario from these seeds, e.g. 1-5 or "
+                              "1,3,7 (default 1-5; '' for none)")
+    results.add_argument("--spread-laws", nargs="+", default=["lattice"],
+                         help="laws of the headless seeds (default: lattice)")
     results.set_defaults(handler=_results)
 
     bagtools.register(sub)
