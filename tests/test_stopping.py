@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_world.core.stopping import ConvergenceClock, StopRule
+from swarm_world.core.stopping import ConvergenceClock, StopRule, finish_reason
 
 RULE = StopRule(converged_share=0.95, converged_holes=0, settle_time=10.0, still_distance=0.05,
                 still_share=0.95)
@@ -104,3 +104,21 @@ def test_held_for_is_how_long_each_has_held_and_minus_one_when_it_does_not() -> 
     assert clock.held_for(5.0) == (3.0, 4.0)
     clock.update(6.0, 0.5, 0, grid() + [1.0, 0.0])
     assert clock.held_for(6.0) == (-1.0, -1.0)
+
+
+def test_the_rule_from_the_worlds_parameters_takes_still_distance_in_d_u() -> None:
+    parameters = {"converged_share": 0.9, "converged_holes": 1, "settle_time": 5,
+                  "still_distance": 0.05, "still_share": 0.8, "max_time": 300.0}
+    assert StopRule.from_world(parameters, spacing=2.0) == StopRule(0.9, 1, 5.0, 0.1, 0.8)
+
+
+def test_the_time_limit_comes_first_then_an_empty_world_then_converged() -> None:
+    clock = ConvergenceClock(StopRule(0.95, 0, 1.0, 0.05, 0.95))
+    for now in (0.0, 1.0, 2.0):
+        clock.update(now, 1.0, 0, np.zeros((3, 2)))
+    assert clock.settled(2.0)
+    assert finish_reason(clock, 2.0, 2.0, 0, True) == "max_time"
+    assert finish_reason(clock, 2.0, 300.0, 0, True) == "no robots left"
+    assert finish_reason(clock, 2.0, 300.0, 3, True) == "converged"
+    assert finish_reason(clock, 2.0, 300.0, 3, False) == ""
+    assert finish_reason(ConvergenceClock(clock.rule), 2.0, 300.0, 3, True) == ""

@@ -25,7 +25,7 @@ from pathlib import Path
 from swarm_cli import headless
 from swarm_cli.run import resolve_scenario, world_defaults
 from swarm_world.core.scenario import load_scenario
-from swarm_world.core.stopping import ConvergenceClock, StopRule
+from swarm_world.core.stopping import ConvergenceClock, StopRule, finish_reason
 
 
 @dataclass(frozen=True)
@@ -44,24 +44,14 @@ class SeedRun:
         return f"{Path(self.scenario).stem}-{self.law}{size}-s{self.seed}.json"
 
 
-def stop_rule(world: dict, spacing: float) -> StopRule:
-    """The world node's converged stop from its parameters (``world_defaults()``'s keys);
-    ``spacing`` is d_u, metres."""
-    return StopRule(converged_share=world["converged_share"],
-                    converged_holes=world["converged_holes"],
-                    settle_time=world["settle_time"],
-                    still_distance=world["still_distance"] * spacing,
-                    still_share=world["still_share"])
-
-
 def run_seed(run: SeedRun, world: dict | None = None) -> dict:
     """Run ``run`` headless to its stop; its final metrics (the world's, as ``summary.json``
-    has them), the sim time and step, and why it stopped ("max_time" or "converged")."""
+    has them), the sim time and step, and why it stopped (``stopping.finish_reason``)."""
     world = world if world is not None else world_defaults()
     scenario = load_scenario(resolve_scenario(run.scenario)).with_overrides(
         seed=run.seed, max_time=run.max_time, **({"robots": run.robots} if run.robots else {}))
     state = headless.start(scenario, {"law": run.law})
-    clock = ConvergenceClock(stop_rule(world, scenario.spacing))
+    clock = ConvergenceClock(StopRule.from_world(world, scenario.spacing))
     every = int(world["metrics_every"])
 
     def update() -> None:
@@ -71,11 +61,9 @@ def run_seed(run: SeedRun, world: dict | None = None) -> dict:
     update()  # the world's first metrics update is at step 0
     while True:
         state.advance()
-        if state.time >= scenario.max_time - 1e-9:
-            reason = "max_time"
-            break
-        if world["stop_when_converged"] and clock.settled(state.time):
-            reason = "converged"
+        reason = finish_reason(clock, state.time, scenario.max_time, len(state.world.names),
+                               world["stop_when_converged"])
+        if reason:
             break
         if state.step % every == 0:
             update()

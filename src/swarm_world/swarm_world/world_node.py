@@ -45,7 +45,7 @@ from swarm_world.bag import QoSDescription
 from swarm_world.core.lockstep import StepBarrier, StepTiming
 from swarm_world.core.quiet import HostQuiet, cpu_counters
 from swarm_world.core.scenario import Scenario, ScenarioError, lattice_capacity, load_scenario
-from swarm_world.core.stopping import ConvergenceClock, StopRule
+from swarm_world.core.stopping import ConvergenceClock, StopRule, finish_reason
 from swarm_world.core.world import World
 from swarm_world.recorder import BagRecorder
 
@@ -305,9 +305,8 @@ class WorldNode(Node):
         self.first_step_wall: float | None = None
         self.last_metrics: dict = {}
         settings = self.settings
-        self.convergence = ConvergenceClock(StopRule(
-            settings.converged_share, settings.converged_holes, settings.settle_time,
-            settings.still_distance * self.scenario.spacing, settings.still_share))
+        self.convergence = ConvergenceClock(StopRule.from_world(dataclasses.asdict(settings),
+                                                                self.scenario.spacing))
         self.late_total = 0
         self.roster: list[str] = []
         self._rate_window: list[tuple[float, int]] = []
@@ -712,16 +711,9 @@ class WorldNode(Node):
 
     def should_finish(self) -> bool:
         world = self.world
-        if world.time >= self.scenario.max_time - 1e-9:
-            self.finish_reason = "max_time"
-            return True
-        if not world.names:
-            self.finish_reason = "no robots left"
-            return True
-        if self.settings.stop_when_converged and self.convergence.settled(world.time):
-            self.finish_reason = "converged"
-            return True
-        return False
+        self.finish_reason = finish_reason(self.convergence, world.time, self.scenario.max_time,
+                                           len(world.names), self.settings.stop_when_converged)
+        return bool(self.finish_reason)
 
     def finish(self) -> None:
         self.update_metrics()

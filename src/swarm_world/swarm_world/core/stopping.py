@@ -11,7 +11,9 @@ runs to compare settings.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -38,6 +40,15 @@ class StopRule:
     settle_time: float
     still_distance: float
     still_share: float
+
+    @classmethod
+    def from_world(cls, parameters: Mapping[str, Any], spacing: float) -> StopRule:
+        """The rule the world node's parameters give (``world.yaml``'s names, its
+        ``still_distance`` in d_u); ``spacing`` is d_u, metres."""
+        return cls(float(parameters["converged_share"]), int(parameters["converged_holes"]),
+                   float(parameters["settle_time"]),
+                   float(parameters["still_distance"]) * spacing,
+                   float(parameters["still_share"]))
 
 
 def _held_since(since: float | None, holds: bool, now: float) -> float | None:
@@ -93,3 +104,17 @@ class ConvergenceClock:
         settle = self.rule.settle_time
         return (self.converged_since is not None and self.still_since is not None
                 and now - self.converged_since >= settle and now - self.still_since >= settle)
+
+
+def finish_reason(clock: ConvergenceClock, now: float, max_time: float, robots: int,
+                  stop_when_converged: bool) -> str:
+    """Why a run ends after the step that reached sim time ``now``, seconds: "max_time", "no
+    robots left" or "converged" (if ``stop_when_converged``), in that order; "" if it goes on.
+    Asked before the metrics update of that step, as the world node asks it."""
+    if now >= max_time - 1e-9:
+        return "max_time"
+    if robots == 0:
+        return "no robots left"
+    if stop_when_converged and clock.settled(now):
+        return "converged"
+    return ""
