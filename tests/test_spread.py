@@ -112,3 +112,34 @@ def test_the_page_counts_the_seeds_that_meet_each_target() -> None:
 def test_seed_lists_are_written_as_ranges() -> None:
     assert campaigns._seed_list([1, 2, 3, 5, 7, 8]) == "1–3, 5, 7–8"
     assert campaigns._seed_list([4]) == "4"
+
+
+def test_a_variant_sets_the_robots_parameters_and_is_saved_apart(tmp_path) -> None:
+    # Growth off changes what every robot does from step 1: the run must differ from the
+    # defaults', under its own file name, and a saved run with other settings is not reused.
+    plain = small(seed=1, max_time=1.0)
+    rigid = spread.SeedRun("flat", "lattice", 1, 1.0, robots=12, variant="rigid",
+                           settings=(("lattice.growth", False),))
+    assert rigid.robot_overrides() == {"law": "lattice", "lattice": {"growth": False}}
+    assert rigid.file_name == "flat-lattice-rigid-n12-s1.json" != plain.file_name
+    results = spread.spread([plain, rigid], tmp_path, workers=2, progress=False)
+    assert results[0]["metrics"] != results[1]["metrics"]
+    assert results[1]["variant"] == "rigid"
+    scenario = load_scenario(resolve_scenario("flat")).with_overrides(seed=1, robots=12)
+    alone = headless.run(scenario, 10, {"law": "lattice", "lattice": {"growth": False}})
+    assert results[1]["metrics"] == alone.metrics()
+    other = spread.SeedRun("flat", "lattice", 1, 1.0, robots=12, variant="rigid",
+                           settings=(("lattice.growth", True),))
+    rerun = spread.spread([other], tmp_path, progress=False)[0]
+    assert rerun["settings"] == [["lattice.growth", True]]
+    assert rerun["metrics"] == results[0]["metrics"]
+
+
+def test_variants_are_counted_apart() -> None:
+    seeds = [seed_result(1, 0.93, 1), seed_result(1, 0.99, 0) | {"variant": "uu"},
+             seed_result(2, 0.97, 0) | {"variant": "uu"}]
+    groups = campaigns.spread_groups(seeds)
+    assert list(groups) == [("flat", "lattice"), ("flat", "lattice uu")]
+    rows = [line for line in campaigns.spread_table(groups) if line.startswith("| flat |")]
+    assert [row.split("|")[3].strip() for row in rows] == ["1", "2"]
+    assert rows[1].rstrip("| ").endswith("2")  # both uu seeds meet every target

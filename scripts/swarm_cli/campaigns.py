@@ -171,22 +171,20 @@ def _seed_list(seeds: list[int]) -> str:
     return ", ".join(parts)
 
 
-def _spread_section(rows: list[tuple[str, str, dict]], seeds: list[dict]) -> list[str]:
-    """The page's section on the headless seeds: per scenario and law, how many runs meet
-    each target, and each seed's within ±5% and holes; and whether the scenario's own seed
-    gave the ROS run's figures."""
+def spread_groups(seeds: list[dict]) -> dict[tuple[str, str], list[dict]]:
+    """Headless seed results (``spread.run_seed``'s) by scenario and law, the law named with
+    its variant if the run has one ("lattice uu"), in the order first met."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for result in seeds:
-        groups.setdefault((result["scenario"], result["law"]), []).append(result)
-    seed_numbers = sorted({result["seed"] for result in seeds})
+        law = " ".join(filter(None, (result["law"], result.get("variant", ""))))
+        groups.setdefault((result["scenario"], law), []).append(result)
+    return groups
+
+
+def spread_table(groups: dict[tuple[str, str], list[dict]]) -> list[str]:
+    """Markdown lines: per scenario and law, how many runs meet each target of issue 3 and
+    all of them; then each seed's within ±5% and holes at the end."""
     lines = [
-        "", "## Across seeds", "",
-        "A swarm of 100 robots is chaotic (a change of 1e-13 in one robot's target sends a run "
-        "elsewhere), so one run says little about a law. The same scenarios from seeds "
-        f"{_seed_list(seed_numbers)}, each run headless: the world and robot code of the runs "
-        "above without ROS, the same to the bit (`tests/integration/test_packed.py`), stopped by "
-        "the same rule at the same time limit (`scripts/swarm_cli/spread.py`). Runs meeting each "
-        "target of issue 3, of the runs made:", "",
         "| scenario | law | runs | within ±5%: mean (min–max) | stopped converged | "
         + " | ".join(name for name, _ in _TARGETS) + " | every target |",
         "|---|---|---|---|---|" + "---|" * len(_TARGETS) + "---|"]
@@ -207,6 +205,24 @@ def _spread_section(rows: list[tuple[str, str, dict]], seeds: list[dict]) -> lis
             f"seed {r['seed']} {r['metrics']['within5']:.2f} / {r['metrics']['holes']}"
             + (f" (converged at {r['time']:.0f} s)" if r["finish_reason"] == "converged" else "")
             for r in group))
+    return lines
+
+
+def _spread_section(rows: list[tuple[str, str, dict]], seeds: list[dict]) -> list[str]:
+    """The page's section on the headless seeds: per scenario and law, how many runs meet
+    each target, and each seed's within ±5% and holes; and whether the scenario's own seed
+    gave the ROS run's figures."""
+    groups = spread_groups(seeds)
+    seed_numbers = sorted({result["seed"] for result in seeds})
+    lines = [
+        "", "## Across seeds", "",
+        "A swarm of 100 robots is chaotic (a change of 1e-13 in one robot's target sends a run "
+        "elsewhere), so one run says little about a law. The same scenarios from seeds "
+        f"{_seed_list(seed_numbers)}, each run headless: the world and robot code of the runs "
+        "above without ROS, the same to the bit (`tests/integration/test_packed.py`), stopped by "
+        "the same rule at the same time limit (`scripts/swarm_cli/spread.py`). Runs meeting each "
+        "target of issue 3, of the runs made:", ""]
+    lines += spread_table(groups)
     checks = []
     for scenario, law, summary in rows:
         own = load_scenario(resolve_scenario(scenario)).seed

@@ -30,18 +30,35 @@ from swarm_world.core.stopping import ConvergenceClock, StopRule, finish_reason
 
 @dataclass(frozen=True)
 class SeedRun:
-    """One headless run of a spread: a scenario (name or path), a law and a seed."""
+    """One headless run of a spread: a scenario (name or path), a law and a seed; optionally a
+    variant of the robots' parameters (``settings``: ("lattice.unseen_unknown", True) pairs,
+    as ``-r`` takes them, named by ``variant``)."""
 
     scenario: str
     law: str
     seed: int
     max_time: float  # sim s
     robots: int = 0  # 0: the scenario's count
+    variant: str = ""
+    settings: tuple[tuple[str, object], ...] = ()
 
     @property
     def file_name(self) -> str:
         size = f"-n{self.robots}" if self.robots else ""
-        return f"{Path(self.scenario).stem}-{self.law}{size}-s{self.seed}.json"
+        variant = f"-{self.variant}" if self.variant else ""
+        return f"{Path(self.scenario).stem}-{self.law}{variant}{size}-s{self.seed}.json"
+
+    def robot_overrides(self) -> dict:
+        """The robots' parameters this run sets: the law, and ``settings`` nested by law
+        ({"lattice": {"unseen_unknown": True}} for "lattice.unseen_unknown")."""
+        overrides: dict = {"law": self.law}
+        for key, value in self.settings:
+            group, dot, name = key.partition(".")
+            if dot:
+                overrides.setdefault(group, {})[name] = value
+            else:
+                overrides[key] = value
+        return overrides
 
 
 def run_seed(run: SeedRun, world: dict | None = None) -> dict:
@@ -50,7 +67,7 @@ def run_seed(run: SeedRun, world: dict | None = None) -> dict:
     world = world if world is not None else world_defaults()
     scenario = load_scenario(resolve_scenario(run.scenario)).with_overrides(
         seed=run.seed, max_time=run.max_time, **({"robots": run.robots} if run.robots else {}))
-    state = headless.start(scenario, {"law": run.law})
+    state = headless.start(scenario, run.robot_overrides())
     clock = ConvergenceClock(StopRule.from_world(world, scenario.spacing))
     every = int(world["metrics_every"])
 
@@ -68,7 +85,8 @@ def run_seed(run: SeedRun, world: dict | None = None) -> dict:
         if state.step % every == 0:
             update()
     return {"scenario": run.scenario, "law": run.law, "seed": run.seed,
-            "max_time": run.max_time, "robots": run.robots,
+            "max_time": run.max_time, "robots": run.robots, "variant": run.variant,
+            "settings": [list(pair) for pair in run.settings],
             "step": state.step, "time": state.time, "finish_reason": reason,
             "metrics": state.metrics()}
 
@@ -91,15 +109,16 @@ def _run_and_save(task: tuple[SeedRun, Path]) -> dict:
 def spread(runs: list[SeedRun], folder: Path, workers: int = 0,
            progress: bool = True) -> list[dict]:
     """Every run of ``runs``, in that order, each from ``folder/<file_name>`` if it is there
-    (and was run to the same time limit), else run (``workers`` processes at once; 0: one per
-    core) and saved there."""
+    (and was run to the same time limit and settings), else run (``workers`` processes at
+    once; 0: one per core) and saved there."""
     folder.mkdir(parents=True, exist_ok=True)
     results: dict[SeedRun, dict] = {}
     todo = []
     for run in runs:
         path = folder / run.file_name
         saved = json.loads(path.read_text()) if path.exists() else None
-        if saved is not None and saved.get("max_time") == run.max_time:
+        if (saved is not None and saved.get("max_time") == run.max_time
+                and saved.get("settings", []) == [list(pair) for pair in run.settings]):
             results[run] = saved
         else:
             todo.append((run, path))
