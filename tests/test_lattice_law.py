@@ -31,6 +31,13 @@ def sites_around(origin: np.ndarray, theta: float = 0.0, radius: float = SB + 1.
     return points[np.hypot(*points.T) < radius]
 
 
+def without(points: np.ndarray, sites: np.ndarray) -> np.ndarray:
+    """``points`` but those on any of ``sites`` (a hole cut into a lattice)."""
+    for site in sites:
+        points = points[np.hypot(*(points - site).T) > 1e-6]
+    return points
+
+
 def perception(points, feet=(), tangents=(), sigma: float = 0.005) -> Perception:
     """What a robot would see: neighbours within SB (never itself) and the borders."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -432,22 +439,33 @@ def test_a_vacancy_toward_the_free_surface_is_not_stepped_into(unseen_unknown: b
 
 
 def test_a_hole_of_three_sites_whose_far_rim_is_out_of_view_is_stepped_into() -> None:
-    # Deep inside, a hole of three sites: (1, 0) and (0.5, sqrt3/2) next to the robot and
-    # (1.5, sqrt3/2) beyond them. That far site's ring reaches 2.65 d_u from the robot, beyond
-    # what it sees, so the plain test calls the hole open; with unseen_unknown the held sites
-    # seen round it (gaps of at most 120 degrees) close it, and the robot steps into one of
-    # the two sites next to it.
-    hole = np.array([[1.0, 0.0], [0.5, SQRT3 / 2], [1.5, SQRT3 / 2]])
-    points = sites_around(np.zeros(2))
-    for site in hole:
-        points = points[np.hypot(*(points - site).T) > 1e-6]
+    # Deep inside, a hole of three sites: (1, 0) next to the robot and (1.5, +-sqrt3/2) beyond
+    # it. Their rings reach 2.65 d_u from the robot, beyond what it sees, so the plain test
+    # calls the hole open; with unseen_unknown the held sites seen round it (gaps of at most
+    # 120 degrees) close it, and the robot, its own site held all round but for (1, 0),
+    # steps in.
+    hole = np.array([[1.0, 0.0], [1.5, SQRT3 / 2], [1.5, -SQRT3 / 2]])
+    points = without(sites_around(np.zeros(2)), hole)
     view = perception(points)
-    plain = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
+    plain = law(migrate_probability=1.0, claim_probability=0.0,
+                unseen_unknown=False).decide(view)
     assert plain.mode != "migrate"
     decision = law(migrate_probability=1.0, claim_probability=0.0,
                    unseen_unknown=True).decide(view)
     assert decision.mode == "migrate"
-    assert min(np.hypot(*(hole[:2] - decision.target).T)) < 0.02
+    assert np.hypot(*(hole[0] - decision.target)) < 0.02
+
+
+def test_an_inferred_hole_is_not_stepped_into_by_a_robot_with_an_open_site_of_its_own() -> None:
+    # A hole of three sites that takes two sites of the robot's own ring, (1, 0) and
+    # (0.5, sqrt3/2), and (1.5, sqrt3/2) beyond them. Its far rim is out of view as above,
+    # but the robot's own site is open on two sides, as on a growing front or a ragged edge
+    # where what lies beyond is mostly the swarm's outside: it does not infer a hole.
+    hole = np.array([[1.0, 0.0], [0.5, SQRT3 / 2], [1.5, SQRT3 / 2]])
+    points = without(sites_around(np.zeros(2)), hole)
+    decision = law(migrate_probability=1.0, claim_probability=0.0,
+                   unseen_unknown=True).decide(perception(points))
+    assert decision.mode != "migrate"
 
 
 def test_a_hole_seen_from_one_side_only_is_not_taken_for_enclosed() -> None:
@@ -455,9 +473,7 @@ def test_a_hole_seen_from_one_side_only_is_not_taken_for_enclosed() -> None:
     # between them: beyond it nothing is in view, and what is held round it leaves about 200
     # degrees open, as a notch of the free surface would.
     hole = np.array([[1.0, 0.0], [2.0, 0.0], [1.5, SQRT3 / 2]])
-    points = sites_around(np.zeros(2))
-    for site in hole:
-        points = points[np.hypot(*(points - site).T) > 1e-6]
+    points = without(sites_around(np.zeros(2)), hole)
     decision = law(migrate_probability=1.0, claim_probability=0.0,
                    unseen_unknown=True).decide(perception(points))
     assert decision.mode != "migrate"

@@ -33,7 +33,7 @@
       claim_probability: 0.25       # per step, to start a surface-tension move
       migrate_probability: 0.05     # per step, to step into an enclosed vacancy
       migrate_cluster: 4            # largest enclosed hole (sites) that migration fills
-      unseen_unknown: false         # a hole whose far rim is out of view may be enclosed (off: results.md)
+      unseen_unknown: true          # a hole whose far rim is out of view may be enclosed (for a robot held all round but for it)
       surface_drift: true           # robots in <= 2 triangles slide toward where more robots are
       claim_steps: 200              # a committed move not done in this many steps is dropped
       reached: 0.15                 # a committed site this near is reached

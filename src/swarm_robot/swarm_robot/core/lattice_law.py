@@ -88,6 +88,10 @@ _DRIFT_SCORE = 2
 # (swarm_world.core.metrics) allow 100 degrees; a robot on the rim of a hole 2-3 d_u across
 # sees all but about a quarter of it, while a notch of the free surface leaves half a turn open.
 _ENCLOSING_GAP = math.radians(150.0)
+# ... and only for a robot whose own site is held all round but for the hole's site it would
+# step into: on the growing front, or on a ragged free edge, a robot's far view is mostly
+# unfilled space, and an inferred hole there is the swarm's outside.
+_INFERRED_RIM_SCORE = 5
 
 
 def _upper_pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -122,10 +126,12 @@ class LatticeParams:
         unseen_unknown: in vacancy migration's test of whether a hole is enclosed, a site out
             of view next to one of the hole's far sites counts as neither held nor open, and
             the hole must instead be closed round by the held sites seen (no gap over
-            ``_ENCLOSING_GAP``). The far rim of a hole of two to four sites lies beyond what a
-            robot can judge, and counting it open made such a hole deep inside look like a
-            notch of the free surface, for good (``docs/algorithm_default_law.md``, "Holes
-            whose far rim is out of view"). Off by default: ``docs/results.md`` is without it.
+            ``_ENCLOSING_GAP``), and only a robot whose own site is held all round but for
+            the hole's site next to it infers such a hole. The far rim of a hole of two to
+            four sites lies beyond what a robot can judge, and counting it open made such a
+            hole deep inside look like a notch of the free surface, for good
+            (``docs/algorithm_default_law.md``, "Holes whose far rim is out of view"; on by
+            default since 2026-12-22: "Inferred holes for robots held all round").
         surface_drift: a robot in at most two triangles (score <= 2) with nothing better in
             reach slides to an adjacent site of no lower score on the side where more robots
             are seen, with ``claim_probability`` per step; never back onto the site it last
@@ -181,7 +187,7 @@ class LatticeParams:
     claim_probability: float = 0.25
     migrate_probability: float = 0.05
     migrate_cluster: int = 4
-    unseen_unknown: bool = False
+    unseen_unknown: bool = True
     surface_drift: bool = True
     claim_steps: int = 200
     reached: float = 0.15
@@ -998,7 +1004,9 @@ class LatticeLaw:
         own site does not count as open (nobody can see whether it is held; the ring of a site
         next to the own one is always in view, within 2 d_u). A hole with such a site must
         then be closed round by what is seen: the held sites within 2 d_u of its centre, the
-        own site among them, leave no gap wider than ``_ENCLOSING_GAP``."""
+        own site among them, leave no gap wider than ``_ENCLOSING_GAP``; and the robot's own
+        site must be held all round but for the one hole site it would step into
+        (``_INFERRED_RIM_SCORE``)."""
         unseen_unknown = self.params.unseen_unknown
         inside = set(hole) | {0}
         adjacent = GRID_NEIGHBOURS[0]
@@ -1019,6 +1027,8 @@ class LatticeLaw:
                 return False
         if not unknown:
             return True
+        if sites.score[0] < _INFERRED_RIM_SCORE:
+            return False
         rim_held = held[:-1].copy()
         rim_held[0] = True  # the robot's own site
         rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
