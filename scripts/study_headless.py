@@ -32,28 +32,10 @@ from swarm_cli.spread import parse_seeds  # noqa: E402
 from swarm_world.core.scenario import Scenario, Sensing, load_scenario  # noqa: E402
 
 
-def _value(text: str) -> object:
-    if text in ("true", "false"):
-        return text == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
-
-
 def robot_overrides(items: list[str]) -> dict:
     """``-r PARAM=VALUE`` items as RobotParams overrides; ``-r lattice.move_gain=3`` sets a
     law's setting (the robot node's parameter of that name)."""
-    overrides: dict = {}
-    for key, text in (item.split("=", 1) for item in items):
-        law, dot, setting = key.partition(".")
-        if dot:
-            overrides.setdefault(law, {})[setting] = _value(text)
-        else:
-            overrides[key] = _value(text)
-    return overrides
+    return headless.nested_overrides(headless.parse_setting(item) for item in items)
 
 
 def study_scenario(name: str, seed: int, robots: int = 0) -> Scenario:

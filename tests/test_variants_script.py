@@ -26,3 +26,11 @@ def test_a_variant_is_a_name_and_typed_settings() -> None:
 def test_a_bad_variant_is_refused(text: str) -> None:
     with pytest.raises(ValueError, match="variant"):
         variants.parse_variant(text)
+
+
+def test_only_one_variant_may_be_the_defaults(tmp_path, capsys) -> None:
+    # Two variants without settings would be the same runs under two names.
+    with pytest.raises(SystemExit):
+        variants.main(["--variant", "law", "--variant", "base", "--folder", str(tmp_path)])
+    assert "at most one variant without settings" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

@@ -4,7 +4,8 @@
         --variant law --variant uu:lattice.unseen_unknown=true --folder /tmp/variants
 
 Each variant is ``NAME[:PARAM=VALUE,PARAM=VALUE...]`` (``-r``'s settings of
-``scripts/study_headless.py``; ``NAME`` alone is the law's defaults). Every scenario, variant
+``scripts/study_headless.py``; ``NAME`` alone is the law's defaults, listed as the law itself,
+and only one variant may be that). Every scenario, variant
 and seed runs headless to the world node's stop (the scenario's time limit, or converged by
 ``ros2_ws/params/world.yaml``'s rule): ``swarm_cli.spread``, one worker per core, each result
 saved in ``--folder`` and reused if the same run is asked again, so a comparison can be widened
@@ -21,9 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from study_headless import robot_overrides  # noqa: E402
-
-from swarm_cli import campaigns, spread  # noqa: E402
+from swarm_cli import campaigns, headless, spread  # noqa: E402
 from swarm_cli.run import resolve_scenario  # noqa: E402
 from swarm_world.core.scenario import load_scenario  # noqa: E402
 
@@ -34,16 +33,11 @@ def parse_variant(text: str) -> tuple[str, tuple[tuple[str, object], ...]]:
     name, _, settings = text.partition(":")
     if not re.fullmatch(r"\w+", name):
         raise ValueError(f"variant {text!r}: a name first (letters, digits, _), then :settings")
-    pairs: list[tuple[str, object]] = []
-    for item in filter(None, settings.split(",")):
-        if "=" not in item:
-            raise ValueError(f"variant {text!r}: {item!r} is not PARAM=VALUE")
-        for group, values in robot_overrides([item]).items():
-            if isinstance(values, dict):
-                pairs += [(f"{group}.{key}", value) for key, value in values.items()]
-            else:
-                pairs.append((group, values))
-    return name, tuple(pairs)
+    try:
+        items = filter(None, settings.split(","))
+        return name, tuple(headless.parse_setting(item) for item in items)
+    except ValueError as error:
+        raise ValueError(f"variant {text!r}: {error}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,11 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     names = [name for name, _ in variants]
     if len(set(names)) < len(names):
         parser.error(f"variant names must differ: {', '.join(names)}")
+    if sum(not settings for _, settings in variants) > 1:
+        parser.error("at most one variant without settings: they are all the defaults")
     runs = []
     for scenario in args.scenarios:
         limit = args.max_time or load_scenario(resolve_scenario(scenario)).max_time
         for name, settings in variants:
-            label = "" if not settings and name == "law" else name
+            # The defaults run under the plain file names, shared with a results folder's.
+            label = name if settings else ""
             runs += [spread.SeedRun(scenario, args.law, seed, limit, variant=label,
                                     settings=settings) for seed in seeds]
     results = spread.spread(runs, args.folder, workers=args.workers)

@@ -32,6 +32,35 @@ def robot_params_for(scenario: Scenario, **overrides: object) -> RobotParams:
     return RobotParams(**values)
 
 
+def parse_setting(item: str) -> tuple[str, object]:
+    """'lattice.move_gain=3' as ("lattice.move_gain", 3): true/false as bools, numbers as int
+    or float, anything else as text."""
+    key, equals, text = item.partition("=")
+    if not equals or not key:
+        raise ValueError(f"{item!r} is not PARAM=VALUE")
+    if text in ("true", "false"):
+        return key, text == "true"
+    for kind in (int, float):
+        try:
+            return key, kind(text)
+        except ValueError:
+            pass
+    return key, text
+
+
+def nested_overrides(settings: Iterable[tuple[str, object]]) -> dict:
+    """(parameter, value) pairs as ``robot_params_for`` overrides: "lattice.move_gain" sets the
+    law's setting ({"lattice": {"move_gain": 3}}), a plain name a RobotParams field."""
+    overrides: dict = {}
+    for key, value in settings:
+        law, dot, name = key.partition(".")
+        if dot:
+            overrides.setdefault(law, {})[name] = value
+        else:
+            overrides[key] = value
+    return overrides
+
+
 def robot_seed(scenario: Scenario, index: int) -> int:
     """The seed of robot ``index``'s own random choices (the orchestrator uses the same)."""
     return scenario.seed * 100_003 + index

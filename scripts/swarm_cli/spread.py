@@ -49,16 +49,13 @@ class SeedRun:
         return f"{Path(self.scenario).stem}-{self.law}{variant}{size}-s{self.seed}.json"
 
     def robot_overrides(self) -> dict:
-        """The robots' parameters this run sets: the law, and ``settings`` nested by law
-        ({"lattice": {"unseen_unknown": True}} for "lattice.unseen_unknown")."""
-        overrides: dict = {"law": self.law}
-        for key, value in self.settings:
-            group, dot, name = key.partition(".")
-            if dot:
-                overrides.setdefault(group, {})[name] = value
-            else:
-                overrides[key] = value
-        return overrides
+        """The robots' parameters this run sets: the law, and ``settings``."""
+        return {"law": self.law, **headless.nested_overrides(self.settings)}
+
+    @property
+    def saved_settings(self) -> list[list]:
+        """``settings`` as its JSON file holds them."""
+        return [list(pair) for pair in self.settings]
 
 
 def run_seed(run: SeedRun, world: dict | None = None) -> dict:
@@ -86,7 +83,7 @@ def run_seed(run: SeedRun, world: dict | None = None) -> dict:
             update()
     return {"scenario": run.scenario, "law": run.law, "seed": run.seed,
             "max_time": run.max_time, "robots": run.robots, "variant": run.variant,
-            "settings": [list(pair) for pair in run.settings],
+            "settings": run.saved_settings,
             "step": state.step, "time": state.time, "finish_reason": reason,
             "metrics": state.metrics()}
 
@@ -118,7 +115,7 @@ def spread(runs: list[SeedRun], folder: Path, workers: int = 0,
         path = folder / run.file_name
         saved = json.loads(path.read_text()) if path.exists() else None
         if (saved is not None and saved.get("max_time") == run.max_time
-                and saved.get("settings", []) == [list(pair) for pair in run.settings]):
+                and saved.get("settings", []) == run.saved_settings):
             results[run] = saved
         else:
             todo.append((run, path))
