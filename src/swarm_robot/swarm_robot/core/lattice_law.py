@@ -1006,8 +1006,8 @@ class LatticeLaw:
         then be closed round by what is seen: the held sites within 2 d_u of its centre, the
         own site among them, leave no gap wider than ``_ENCLOSING_GAP``; and the robot's own
         site must be held all round but for the one hole site it would step into
-        (``_INFERRED_RIM_SCORE``)."""
-        unseen_unknown = self.params.unseen_unknown
+        (``_INFERRED_RIM_SCORE``); a robot whose own site is not judges by the plain test."""
+        unseen_unknown = self.params.unseen_unknown and sites.score[0] >= _INFERRED_RIM_SCORE
         inside = set(hole) | {0}
         adjacent = GRID_NEIGHBOURS[0]
         unknown = False
@@ -1027,8 +1027,6 @@ class LatticeLaw:
                 return False
         if not unknown:
             return True
-        if sites.score[0] < _INFERRED_RIM_SCORE:
-            return False
         rim_held = held[:-1].copy()
         rim_held[0] = True  # the robot's own site
         rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
