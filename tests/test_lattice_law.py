@@ -468,22 +468,25 @@ def test_an_inferred_hole_is_not_stepped_into_by_a_robot_with_an_open_site_of_it
     assert decision.mode != "migrate"
 
 
-def test_a_robot_with_an_open_site_of_its_own_judges_a_hole_by_the_plain_test() -> None:
+def test_a_robot_with_an_open_site_of_its_own_leaves_a_hole_with_its_rim_out_of_view() -> None:
     # On the free surface of a wall-aligned patch two rows deep, the robot (second row, nothing
     # above it) sees a hole of two first-row sites below it, (0.5, -sqrt3/2) and
     # (1.5, -sqrt3/2); the far one's ring has one site out of view, (2.5, -sqrt3/2). The plain
-    # test forgives that one open site and the robot steps down. Its own site is open above,
-    # so unseen_unknown leaves its judgement to the plain test: it steps down too.
+    # test forgives that one open site and the robot steps down. With unseen_unknown, a hole
+    # with a site out of view round it is judged only by a robot held all round, and this
+    # one's own site is open above: it stays.
     height = SQRT3
     points = wall_lattice(height)
     points = points[points[:, 1] < 0.01]
     hole = np.array([[0.5, -SQRT3 / 2], [1.5, -SQRT3 / 2]])
     view = perception(without(points, hole), feet=[(0.0, -height)], tangents=[0.0])
-    for unseen_unknown in (False, True):
-        decision = law(migrate_probability=1.0, claim_probability=0.0,
-                       unseen_unknown=unseen_unknown).decide(view)
-        assert decision.mode == "migrate"
-        assert np.hypot(*(hole[0] - decision.target)) < 0.02
+    plain = law(migrate_probability=1.0, claim_probability=0.0,
+                unseen_unknown=False).decide(view)
+    assert plain.mode == "migrate"
+    assert np.hypot(*(hole[0] - plain.target)) < 0.02
+    decision = law(migrate_probability=1.0, claim_probability=0.0,
+                   unseen_unknown=True).decide(view)
+    assert decision.mode != "migrate"
 
 
 def test_a_hole_seen_from_one_side_only_is_not_taken_for_enclosed() -> None:

@@ -1006,8 +1006,11 @@ class LatticeLaw:
         then be closed round by what is seen: the held sites within 2 d_u of its centre, the
         own site among them, leave no gap wider than ``_ENCLOSING_GAP``; and the robot's own
         site must be held all round but for the one hole site it would step into
-        (``_INFERRED_RIM_SCORE``); a robot whose own site is not judges by the plain test."""
-        unseen_unknown = self.params.unseen_unknown and sites.score[0] >= _INFERRED_RIM_SCORE
+        (``_INFERRED_RIM_SCORE``). Any other robot leaves such a hole alone, even one that the
+        plain test, counting the unseen sites as open, would forgive: judging those by the
+        plain test instead was measured and not kept (docs/algorithm_default_law.md, "The
+        rim gate's depth")."""
+        unseen_unknown = self.params.unseen_unknown
         inside = set(hole) | {0}
         adjacent = GRID_NEIGHBOURS[0]
         unknown = False
@@ -1027,6 +1030,8 @@ class LatticeLaw:
                 return False
         if not unknown:
             return True
+        if sites.score[0] < _INFERRED_RIM_SCORE:
+            return False
         rim_held = held[:-1].copy()
         rim_held[0] = True  # the robot's own site
         rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
