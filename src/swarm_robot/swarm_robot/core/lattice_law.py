@@ -1011,6 +1011,7 @@ class LatticeLaw:
         plain test instead was measured and not kept (docs/algorithm_default_law.md, "The
         rim gate's depth")."""
         unseen_unknown = self.params.unseen_unknown
+        may_infer = sites.score[0] >= _INFERRED_RIM_SCORE
         inside = set(hole) | {0}
         adjacent = GRID_NEIGHBOURS[0]
         unknown = False
@@ -1023,6 +1024,8 @@ class LatticeLaw:
                 if m in inside or held[m]:
                     continue
                 if skip_unseen and (m < 0 or not sites.visible[m]):
+                    if not may_infer:
+                        return False
                     unknown = True
                 else:
                     opened += 1
@@ -1030,8 +1033,6 @@ class LatticeLaw:
                 return False
         if not unknown:
             return True
-        if sites.score[0] < _INFERRED_RIM_SCORE:
-            return False
         rim_held = held[:-1].copy()
         rim_held[0] = True  # the robot's own site
         rim = sites.positions[rim_held] - sites.positions[hole].mean(axis=0)
