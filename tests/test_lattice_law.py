@@ -110,7 +110,7 @@ def test_a_displaced_robot_is_sent_back_to_its_site() -> None:
 def test_a_vacancy_next_to_the_robot_has_the_known_counts() -> None:
     points = sites_around(np.zeros(2))
     vacancy = np.array([1.0, 0.0])
-    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    points = without(points, [vacancy])
     view = perception(points)
     fit = law_module.fit_lattice(view.neighbours.positions, [], PARAMS)
     sites = law_module.survey(fit, view.neighbours.positions, [], PARAMS)
@@ -378,7 +378,7 @@ def test_a_vacancy_in_the_wall_row_draws_the_robot_above_it_down() -> None:
     height = SQRT3  # the robot's height above the wall
     points = wall_lattice(height)
     vacancy = np.array([0.5, -SQRT3 / 2])
-    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    points = without(points, [vacancy])
     view = perception(points, feet=[(0.0, -height)], tangents=[0.0])
     decision = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
     assert decision.mode == "migrate"
@@ -390,7 +390,7 @@ def test_a_vacancy_above_the_robot_does_not_draw_it_up() -> None:
     height = SQRT3 / 2
     points = wall_lattice(height)
     vacancy = np.array([0.5, SQRT3 / 2])
-    points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+    points = without(points, [vacancy])
     view = perception(points, feet=[(0.0, -height)], tangents=[0.0])
     decision = law(migrate_probability=1.0, claim_probability=0.0).decide(view)
     assert decision.mode == "rest"
@@ -402,9 +402,7 @@ def test_a_hole_of_three_sites_below_draws_a_robot_of_its_rim_down() -> None:
     # moves it up to the free surface one step at a time.
     height = SQRT3
     points = wall_lattice(height + SQRT3 / 2)
-    hole = np.array([[-0.5, -SQRT3 / 2], [0.5, -SQRT3 / 2], [0.0, -SQRT3]])
-    for site in hole:
-        points = points[np.hypot(*(points - site).T) > 1e-6]
+    points = without(points, np.array([[-0.5, -SQRT3 / 2], [0.5, -SQRT3 / 2], [0.0, -SQRT3]]))
     view = perception(points, feet=[(0.0, -height - SQRT3 / 2)], tangents=[0.0])
     assert law(migrate_probability=1.0, claim_probability=0.0).decide(view).mode == "migrate"
     # Single vacancies only (the old rule): the same robot stays.
@@ -418,8 +416,7 @@ def test_deep_inside_a_vacancy_is_stepped_into_either_way() -> None:
     for direction in range(6):
         angle = direction * math.pi / 3
         vacancy = np.array([math.cos(angle), math.sin(angle)])
-        points = sites_around(np.zeros(2))
-        points = points[np.hypot(*(points - vacancy).T) > 1e-6]
+        points = without(sites_around(np.zeros(2)), [vacancy])
         decision = law(migrate_probability=1.0, claim_probability=0.0).decide(perception(points))
         assert decision.mode == "migrate"
         np.testing.assert_allclose(decision.target, vacancy, atol=0.02)
