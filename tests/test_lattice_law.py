@@ -651,3 +651,73 @@ def test_growth_is_off_without_a_motion_estimate() -> None:
     robot = law(growth=True)
     decision = robot.decide(perception([(1.0, 0.0), (0.5, SQRT3 / 2)]))
     assert decision.mode not in ("fluid", "join")
+
+
+def test_bond_waypoint_keeps_a_clear_straight_way() -> None:
+    # Along 30 degrees the way runs through the middle of the bond (1, 0)-(0.5, 0.87), half a
+    # spacing from both; the robot at its end, (1.5, 0.87), is the target's neighbour.
+    points = sites_around(np.zeros(2))
+    target = np.array([SQRT3, 1.0])
+    np.testing.assert_array_equal(law_module.bond_waypoint(target, points, 1.0, 0.45), target)
+
+
+def test_bond_waypoint_goes_round_a_robot_in_the_way_through_a_bond() -> None:
+    # Straight along x the robot at (1, 0) is in the way: head for the middle of one of its
+    # bonds ahead, half a spacing from both its ends, the way there clear of every robot.
+    points = sites_around(np.zeros(2))
+    waypoint = law_module.bond_waypoint(np.array([2.0, 0.0]), points, 1.0, 0.45)
+    gaps = np.sort(np.hypot(*(points - waypoint).T))
+    np.testing.assert_allclose(gaps[:2], [0.5, 0.5], atol=1e-9)
+    assert gaps[2] > 0.5
+    along = np.linspace(0.0, 1.0, 50)[:, None] * waypoint
+    assert np.min(np.hypot(*(points[:, None, :] - along[None]).T)) >= 0.43
+
+
+def test_bond_waypoint_does_not_squeeze_through_a_short_bond() -> None:
+    # Two robots 0.85 apart straddle the way: their middle is 0.425 from each, under the
+    # clearance; with nothing else in view there is no bond to take, and the target stays.
+    points = np.array([[1.0, 0.425], [1.0, -0.425]])
+    target = np.array([2.0, 0.0])
+    np.testing.assert_array_equal(law_module.bond_waypoint(target, points, 1.0, 0.45), target)
+    wide = np.array([[1.0, 0.5], [1.0, -0.5]])
+    np.testing.assert_allclose(law_module.bond_waypoint(target, wide, 1.0, 0.45), target)
+
+
+def test_bond_routes_take_a_forced_robot_round_the_robot_in_its_way() -> None:
+    # The robot's site is taken by the robot half a spacing behind it; the vacancy it is
+    # forced to lies two sites on, straight through the robot half a spacing ahead of it.
+    # With bond routes it heads for the middle of a bond of that robot instead, half a
+    # spacing from both its ends.
+    site = np.array([-0.5, 0.0])
+    vacancy = site + np.array([2.0, 0.0])
+    points = np.vstack((without(sites_around(site), [vacancy]), [site]))
+    view = perception(points)
+    plain = law(claim_probability=0.0, migrate_probability=0.0).decide(view)
+    assert plain.mode == "forced"
+    np.testing.assert_allclose(plain.target, vacancy, atol=1e-9)
+    routed = law(claim_probability=0.0, migrate_probability=0.0, bond_routes=True).decide(view)
+    assert routed.mode == "forced"
+    np.testing.assert_allclose(np.abs(routed.target), [0.25, SQRT3 / 4], atol=1e-9)
+    gaps = np.sort(np.hypot(*(points - routed.target).T))
+    np.testing.assert_allclose(gaps[:2], [0.5, 0.5], atol=1e-9)
+
+
+def test_a_crowded_robot_leaves_for_a_vacancy_in_view() -> None:
+    # A robot on its site with another 0.4 d_u from it, on nobody's site: each fits the
+    # lattice round itself and keeps its site, and no rule sees the squeeze. With
+    # crowd_distance the robot leaves for the vacancy in view.
+    vacancy = np.array([-2.0, 0.0])
+    points = np.vstack((without(sites_around(np.zeros(2)), [vacancy]), [[0.0, 0.4]]))
+    view = perception(points)
+    stays = law(claim_probability=0.0, migrate_probability=1.0).decide(view)
+    assert stays.mode in ("rest", "triangles")
+    leaves = law(claim_probability=0.0, migrate_probability=1.0, crowd_distance=0.6).decide(view)
+    assert leaves.mode == "forced"
+    np.testing.assert_allclose(leaves.target, vacancy, atol=0.05)
+
+
+@pytest.mark.parametrize("settings", [{"crowd_distance": -0.1}, {"route_clearance": 0.5},
+                                      {"route_clearance": 0.0}])
+def test_bad_route_and_crowd_settings_are_refused(settings) -> None:
+    with pytest.raises(ValueError, match=next(iter(settings))):
+        law_module.LatticeParams(**settings)

@@ -51,6 +51,9 @@
       bend_turn: 0.0                # rad per d_u of own motion along a border: one turning faster is a bend (0: none; 0.15 trips obstacles of radius ~d_u only)
       bend_weight: 0.1              # a bend's pull on the fit, against a straight border's
       border_springs: 0.0           # d_u: nearer a border, springs to the neighbours instead of a site (0: off)
+      bond_routes: false            # a committed move blocked by a neighbour goes through the middle of a bond
+      route_clearance: 0.45         # d_u: what a bond route keeps from the neighbours (> safety_distance)
+      crowd_distance: 0.0           # d_u: a neighbour nearer than this sends the robot off its site (0: off)
     # The paper's law (core/paper_law.py, PaperParams).
     paper:
       equilateral_tolerance: 0.01   # a triangle within d_u (1 +- this) is E_i

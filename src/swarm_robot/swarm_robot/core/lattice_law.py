@@ -171,6 +171,18 @@ class LatticeParams:
             :func:`spring_target` (bonds to its neighbours and the wall row's spring), so that
             the wall row may leave the grain's sites where a border curves
             (``docs/algorithm_default_law.md``, "Springs by the border"). 0: off.
+        bond_routes: a robot on a committed move (a site it moves to, or pressed out of the
+            crowd) whose straight way passes within ``route_clearance`` of a neighbour heads
+            for the middle of a bond instead (:func:`bond_waypoint`): the way through a full
+            lattice that keeps clear of the controller's safety distance.
+        route_clearance: how far a way keeps from the neighbours, d_u; above the robot's
+            ``safety_distance`` (0.4 d_u), within which the controller blocks motion.
+        crowd_distance: an anchored robot with a neighbour nearer than this (d_u) leaves its
+            site with ``migrate_probability`` per step, for the best free site in view (or
+            pressed out of the crowd if there is none): two robots that each fit the lattice
+            round themselves may both find their own site theirs, and neither rule sees the
+            squeeze (``docs/algorithm_default_law.md``, "Bond routes and crowded sites").
+            0: off.
     """
 
     spacing: float = 1.0
@@ -205,6 +217,9 @@ class LatticeParams:
     bend_turn: float = 0.0
     bend_weight: float = 0.1
     border_springs: float = 0.0
+    bond_routes: bool = False
+    route_clearance: float = 0.45
+    crowd_distance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.spacing <= 0:
@@ -224,9 +239,12 @@ class LatticeParams:
             raise ValueError("need 0 < stop_floor <= rest_floor")
         if not 0 < self.stop_sigmas <= self.rest_sigmas:
             raise ValueError("need 0 < stop_sigmas <= rest_sigmas")
-        for name in ("bend_turn", "bend_weight", "border_springs"):
+        for name in ("bend_turn", "bend_weight", "border_springs", "crowd_distance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0 < self.route_clearance < 0.5:
+            # A bond of d_u is crossed half a spacing from both ends: no more clearance exists.
+            raise ValueError(f"route_clearance must be in (0, 0.5), got {self.route_clearance}")
 
 
 @dataclass(frozen=True)
@@ -676,6 +694,59 @@ def spring_target(points: np.ndarray, borders: list[BorderLine], spacing: float,
     return np.array([x, y]), bonded[np.argsort(distances[bonded], kind="stable")]
 
 
+def bond_waypoint(target: np.ndarray, points: np.ndarray, spacing: float,
+                  clearance: float) -> np.ndarray:
+    """Where to head for ``target`` through the neighbours ``points`` (body frame, metres).
+
+    The target itself when no neighbour lies within ``clearance`` (metres) of the straight
+    way to it (neighbours within half a spacing of the target are where the robot is going,
+    not in its way). Else the middle of a bond ahead (two neighbours more than twice
+    ``clearance`` and less than 1.4 spacings apart) whose own way keeps ``clearance`` from
+    every other neighbour and, but for a small margin, from the bond's two ends, choosing the
+    shortest way to the target: a full triangular lattice is crossed through the middle of its
+    bonds, half a spacing from both ends. No way toward a neighbour already within
+    ``clearance`` of the robot is taken; the target again if no bond offers a way.
+    """
+    length = math.hypot(target[0], target[1])
+    if points.shape[0] < 2 or length < 1e-9:
+        return target
+    near = points[np.hypot(points[:, 0], points[:, 1]) < length + spacing]
+    if not _blocked(target, near, clearance, spacing) or near.shape[0] < 2:
+        return target
+    first, second = _upper_pairs(near.shape[0])
+    bond = np.hypot(*(near[second] - near[first]).T)
+    keep = (bond > 2.0 * clearance) & (bond < 1.4 * spacing)
+    middles = 0.5 * (near[first[keep]] + near[second[keep]])
+    ahead = middles @ target > 0.1 * spacing * length
+    best, best_length = target, math.inf
+    for middle, half, a, b in zip(middles[ahead], 0.5 * bond[keep][ahead],
+                                  first[keep][ahead], second[keep][ahead]):
+        ends = near[[a, b]]
+        if (_blocked(middle, np.delete(near, [a, b], axis=0), clearance)
+                or _blocked(middle, ends, min(clearance, half) - 0.02 * spacing)):
+            continue
+        way = math.hypot(middle[0], middle[1]) + math.hypot(*(target - middle))
+        if way < best_length:
+            best, best_length = middle, way
+    return best
+
+
+def _blocked(goal: np.ndarray, points: np.ndarray, clearance: float,
+             spacing: float | None = None) -> bool:
+    """Whether a point of ``points`` ahead lies within ``clearance`` of the segment from the
+    robot (the origin) to ``goal``; with ``spacing``, points within half a spacing of the goal
+    do not count (they are the goal's neighbours)."""
+    if points.shape[0] == 0:
+        return False
+    length = math.hypot(goal[0], goal[1])
+    along = points @ goal / length
+    foot = np.outer(np.clip(along, 0.0, length) / length, goal)
+    blocking = (np.hypot(*(points - foot).T) < clearance) & (along > 0.0)
+    if spacing is not None:
+        blocking &= np.hypot(*(points - goal).T) > 0.5 * spacing
+    return bool(blocking.any())
+
+
 class LatticeLaw:
     """The default law.
 
@@ -739,14 +810,18 @@ class LatticeLaw:
             self._resting = False
             return self._approach(points, borders)
         sites = survey(fit, points, borders, params)
-        site, mode = self._choose(sites, borders)
+        crowded = params.crowd_distance > 0 and points.shape[0] > 0 and bool(
+            np.min(np.hypot(points[:, 0], points[:, 1])) < params.crowd_distance * params.spacing)
+        site, mode = self._choose(sites, borders, crowded)
         if mode == "squeezed":
-            return self._squeeze(points, borders)
+            squeeze = self._squeeze(points, borders)
+            return Decision(self._route(squeeze.target, points), None, None, "squeezed",
+                            hold=True)
         triangles = triangle_target(site, sites, points, borders, params)
         s1, s2 = triangles.first_pair
         if mode != "triangles":
             self._resting = False
-            return Decision(triangles.target, s1, s2, mode, hold=True)
+            return Decision(self._route(triangles.target, points), s1, s2, mode, hold=True)
         return self._settle(triangles.target, s1, s2, triangles.members, len(triangles.pairs),
                             perception.neighbours.sigmas)
 
@@ -874,8 +949,19 @@ class LatticeLaw:
             return Decision(None, s1, s2, "rest", details=details)
         return Decision(target, s1, s2, mode, details=details)
 
-    def _choose(self, sites: Survey, borders: list[BorderLine]) -> tuple[int, str]:
-        """The grid row of the site to go to, and the rule that chose it."""
+    def _route(self, target: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """The way to a committed move's target: through a bond's middle with
+        ``bond_routes`` (:func:`bond_waypoint`), else straight."""
+        params = self.params
+        if not params.bond_routes:
+            return target
+        return bond_waypoint(target, points, params.spacing,
+                             params.route_clearance * params.spacing)
+
+    def _choose(self, sites: Survey, borders: list[BorderLine], crowded: bool = False
+                ) -> tuple[int, str]:
+        """The grid row of the site to go to, and the rule that chose it; ``crowded``: a
+        neighbour is nearer than ``crowd_distance``."""
         params = self.params
         du = params.spacing
         free = sites.available()
@@ -891,11 +977,16 @@ class LatticeLaw:
                 self._claim = sites.positions[row].copy()
                 return row, "move"
         score = sites.score
-        if not free[0]:
-            # Forced: the own site is a nearer robot's (or the border's). The best free site
-            # in view, the nearest among equals; for an interstitial deep in the lattice that
-            # may be one at the edge of view, not yet known to be empty.
+        # Crowded (crowd_distance): two robots on one site may each find it theirs; leaving
+        # at a migration's rate, one usually goes before the other starts to.
+        leave = crowded and self.rng.random() < params.migrate_probability
+        if not free[0] or leave:
+            # Forced: the own site is a nearer robot's (or the border's), or crowded. The best
+            # free site in view but the own, the nearest among equals; for an interstitial
+            # deep in the lattice that may be one at the edge of view, not yet known to be
+            # empty.
             candidates = np.flatnonzero(free & (distances < (params.sensing_radius - 0.1) * du))
+            candidates = candidates[candidates != 0]
             if candidates.size:
                 best = candidates[np.lexsort((distances[candidates], -score[candidates]))[0]]
                 return self._commit(sites, best, "forced")
