@@ -177,12 +177,12 @@ class LatticeParams:
             lattice that keeps clear of the controller's safety distance.
         route_clearance: how far a way keeps from the neighbours, d_u; above the robot's
             ``safety_distance`` (0.4 d_u), within which the controller blocks motion.
-        crowd_distance: an anchored robot with a neighbour nearer than this (d_u) leaves its
-            site with ``migrate_probability`` per step, for the best free site in view (or
-            pressed out of the crowd if there is none): two robots that each fit the lattice
-            round themselves may both find their own site theirs, and neither rule sees the
-            squeeze (``docs/algorithm_default_law.md``, "Bond routes and crowded sites").
-            0: off.
+        crowd_distance: an anchored robot (any robot, with ``growth`` off) with a neighbour
+            nearer than this (d_u) leaves its site with ``migrate_probability`` per step, for
+            the best free site in view (or pressed out of the crowd if there is none): two
+            robots that each fit the lattice round themselves may both find their own site
+            theirs, and neither rule sees the squeeze (``docs/algorithm_default_law.md``,
+            "Bond routes and crowded sites"). 0: off.
     """
 
     spacing: float = 1.0
