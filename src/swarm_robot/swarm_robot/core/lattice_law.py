@@ -715,27 +715,28 @@ def bond_waypoint(target: np.ndarray, points: np.ndarray, spacing: float,
         return target
     first, second = _upper_pairs(near.shape[0])
     bond = np.hypot(*(near[second] - near[first]).T)
-    keep = (bond > 2.0 * clearance) & (bond < 1.4 * spacing)
-    middles = 0.5 * (near[first[keep]] + near[second[keep]])
-    ahead = middles @ target > 0.1 * spacing * length
+    middles = 0.5 * (near[first] + near[second])
+    usable = ((bond > 2.0 * clearance) & (bond < 1.4 * spacing)
+              & (middles @ target > 0.1 * spacing * length))
     best, best_length = target, math.inf
-    for middle, half, a, b in zip(middles[ahead], 0.5 * bond[keep][ahead],
-                                  first[keep][ahead], second[keep][ahead]):
-        ends = near[[a, b]]
-        if (_blocked(middle, np.delete(near, [a, b], axis=0), clearance)
-                or _blocked(middle, ends, min(clearance, half) - 0.02 * spacing)):
+    for k in np.flatnonzero(usable).tolist():
+        # Everyone keeps the clearance but the bond's two ends, which keep half the bond at
+        # its middle: a small margin under that.
+        keep = np.full(near.shape[0], clearance)
+        keep[[first[k], second[k]]] = min(clearance, 0.5 * bond[k]) - 0.02 * spacing
+        if _blocked(middles[k], near, keep):
             continue
-        way = math.hypot(middle[0], middle[1]) + math.hypot(*(target - middle))
+        way = math.hypot(middles[k, 0], middles[k, 1]) + math.hypot(*(target - middles[k]))
         if way < best_length:
-            best, best_length = middle, way
+            best, best_length = middles[k], way
     return best
 
 
-def _blocked(goal: np.ndarray, points: np.ndarray, clearance: float,
+def _blocked(goal: np.ndarray, points: np.ndarray, clearance: float | np.ndarray,
              spacing: float | None = None) -> bool:
-    """Whether a point of ``points`` ahead lies within ``clearance`` of the segment from the
-    robot (the origin) to ``goal``; with ``spacing``, points within half a spacing of the goal
-    do not count (they are the goal's neighbours)."""
+    """Whether a point of ``points`` ahead lies within ``clearance`` (metres, one for all or
+    one per point) of the segment from the robot (the origin) to ``goal``; with ``spacing``,
+    points within half a spacing of the goal do not count (they are the goal's neighbours)."""
     if points.shape[0] == 0:
         return False
     length = math.hypot(goal[0], goal[1])
@@ -814,9 +815,7 @@ class LatticeLaw:
             np.min(np.hypot(points[:, 0], points[:, 1])) < params.crowd_distance * params.spacing)
         site, mode = self._choose(sites, borders, crowded)
         if mode == "squeezed":
-            squeeze = self._squeeze(points, borders)
-            return Decision(self._route(squeeze.target, points), None, None, "squeezed",
-                            hold=True)
+            return self._squeeze(points, borders)
         triangles = triangle_target(site, sites, points, borders, params)
         s1, s2 = triangles.first_pair
         if mode != "triangles":
@@ -958,7 +957,7 @@ class LatticeLaw:
         return bond_waypoint(target, points, params.spacing,
                              params.route_clearance * params.spacing)
 
-    def _choose(self, sites: Survey, borders: list[BorderLine], crowded: bool = False
+    def _choose(self, sites: Survey, borders: list[BorderLine], crowded: bool
                 ) -> tuple[int, str]:
         """The grid row of the site to go to, and the rule that chose it; ``crowded``: a
         neighbour is nearer than ``crowd_distance``."""
@@ -1145,7 +1144,8 @@ class LatticeLaw:
         """No free site anywhere in view: an extra robot, pressed out of the crowd.
 
         Pressed against a border, it leaves through the rows straight away from it (toward the
-        free surface); elsewhere, away from the mean direction of its neighbours.
+        free surface); elsewhere, away from the mean direction of its neighbours; through a
+        bond's middle where a neighbour is in the way, with ``bond_routes``.
         """
         du = self.params.spacing
         near = [line for line in borders if line.distance < 1.5 * du]
@@ -1156,7 +1156,7 @@ class LatticeLaw:
             away = -np.sum(points / distances[:, None], axis=0)
         length = math.hypot(*away)
         target = du * away / length if length > 1e-6 else np.array([du, 0.0])
-        return Decision(target, None, None, "squeezed", hold=True)
+        return Decision(self._route(target, points), None, None, "squeezed", hold=True)
 
     def _approach(self, points: np.ndarray, borders: list[BorderLine]) -> Decision:
         """Nobody at bond distance and no border in view: close in on the nearest robot."""
